@@ -1,0 +1,28 @@
+# The two commands of the README (each builds .venv/ on a fresh machine first):
+#   make demo   - the paper's case study end to end
+#   make test   - every test
+# `make bench` runs the benchmark scripts (not timed tests).
+SHELL := /bin/bash
+VENV := .venv
+PY := $(VENV)/bin/python
+export ROS_LOG_DIR := $(CURDIR)/.ros_log
+export XDG_CONFIG_HOME := $(CURDIR)/.xdg/config
+export XDG_DATA_HOME := $(CURDIR)/.xdg/data
+export XDG_CACHE_HOME := $(CURDIR)/.xdg/cache
+
+.PHONY: env demo test bench clean
+
+env:
+	bash scripts/bootstrap.sh --with-colcon
+
+demo: env
+	$(PY) -m mlg_solver.demo
+
+test: env
+	$(PY) -m pytest -q --basetemp=$(CURDIR)/.pytest_tmp tests
+
+bench: env
+	$(PY) bench/bench_solver.py
+
+clean:
+	rm -rf .pytest_tmp .ros_log .xdg
