@@ -283,7 +283,7 @@ def main(argv=None) -> int:
 
 def _load_extensions():
     """Subcommands defined in other modules register themselves in COMMANDS on import."""
-    for mod in ("mlg_solver.cli_continuation", "mlg_ros.cli"):
+    for mod in ("mlg_solver.cli_continuation", "mlg_ros.cli", "mlg_ros.cli_replay", "mlg_solver.cli_report"):
         try:
             __import__(mod)
         except ImportError as exc:  # optional parts not present (yet)

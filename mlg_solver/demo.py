@@ -35,11 +35,34 @@ def equilibria_demo():
     print(f"Theta1 = 90 deg: converged = {dead.converged}: {dead.message}")
 
 
+def branch_demo():
+    from .retraction import compute_branch
+
+    section("Retraction branch by continuation (89.5 -> 0 deg, F_unlock = 0)")
+    br = compute_branch(GearParams())
+    for f in br.folds:
+        print(f"fold ({f.kind}): F_act = {f.actuator_force / 1e3:.3f} kN at Theta1 = {math.degrees(f.theta1):.4f} deg")
+    m = br.metrics
+    print(f"{len(br.theta1)} points in {br.elapsed_s:.3f} s; peak {m.peak_force / 1e3:.1f} kN ({m.peak_kind}), "
+          f"efficiency {100 * m.efficiency:.1f} %, stroke {m.stroke:.4f} m")  # fmt: skip
+
+
+def study_demo(out_dir="out/study"):
+    from .study import run_study
+
+    for unlock in ("fixed", "start"):
+        section(f"The case study (Secs. 3.2-3.5), unlock mode {unlock}")
+        res = run_study(out_dir=f"{out_dir}/{unlock}", unlock=unlock)
+        print(res.summary_text())
+
+
 def main(argv=None) -> int:
     t0 = time.perf_counter()
     equilibria_demo()
     section("The paper's checkable statements (README validation table)")
     print(table_markdown())
+    branch_demo()
+    study_demo()
     print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s")
     return 0
 

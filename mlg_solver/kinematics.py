@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,14 +109,14 @@ class Frame:
 
 def frame(theta, p: P) -> Frame:
     theta = np.asarray(theta)
-    if theta.ndim == 0 and theta.dtype.char in "dD":
+    if theta.size == 1 and theta.dtype.char in "dD":  # one point (any shape of ones)
         sv = _scalar_view(p)
         if sv is not None:
             th = theta.item()
             ops = _CMATH_OPS if (sv[1] or type(th) is complex) else _MATH_OPS
             try:
                 return _frame_parts(th, sv[0], ops).to_frame(theta)
-            except (ArithmeticError, ValueError):
+            except _POINT_ERRORS:
                 pass  # e.g. a degenerate frame: numpy's inf/nan semantics (and warnings) instead
     return _frame_parts(theta, p, _NP_OPS).to_frame(theta)
 
@@ -124,7 +125,10 @@ def frame(theta, p: P) -> Frame:
 # The hot paths (frame, and the model's residual and Jacobian) are written once, on 3-vectors held
 # as tuples of components. A component is either an array (many points: numpy ufuncs) or, for one
 # point with scalar parameters, a Python float/complex (math/cmath): numpy's per-call overhead on
-# tiny arrays dominated the single-point cost. ``ops`` supplies the elementary functions.
+# tiny arrays dominated the single-point cost. ``ops`` supplies the elementary functions. Where a
+# Python scalar operation raises (division by zero, math domain error, overflow in ``**``: numpy
+# would have returned inf/nan with a warning), the point is redone on the numpy path.
+_POINT_ERRORS = (ArithmeticError, ValueError)
 
 
 class _Ops:
@@ -160,13 +164,34 @@ _MATH_OPS = _Ops(math, True)  # all inputs real
 _CMATH_OPS = _Ops(_MixedMath, True)  # some input complex
 
 
+_PARAMS_OF = operator.attrgetter(*PARAM_NAMES, "other_lock_knee")
+_IMMUTABLE = frozenset((float, np.float64, complex, np.complex128, int, bool))
+_SCALAR_VIEW_CACHE = [None]  # (values, their types, result) of the last immutable parameter set
+
+
 def _scalar_view(p: P):
     """(P of Python floats/complex, any complex?) when every numeric parameter is a scalar of
     double precision; None when some parameter is an array (the numpy path handles it)."""
+    key = _PARAMS_OF(p)
+    hit = _SCALAR_VIEW_CACHE[0]
+    if hit is not None:
+        if all(map(operator.is_, key, hit[0])):
+            return hit[2]
+        types = tuple(map(type, key))
+        if types == hit[1] and key == hit[0]:  # same values, same types: scalars only
+            return hit[2]
+    out = _make_scalar_view(p, key[:-1])
+    if out is not None:
+        types = tuple(map(type, key))
+        if _IMMUTABLE.issuperset(types):
+            _SCALAR_VIEW_CACHE[0] = (key, types, out)
+    return out
+
+
+def _make_scalar_view(p: P, values):
     vals = []
     cplx = False
-    for name in PARAM_NAMES:
-        v = getattr(p, name)
+    for v in values:
         t = type(v)
         if t is float:
             pass
@@ -206,6 +231,17 @@ def _vcross(u, v):
     return (u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0)
 
 
+def _vmat(R, X):
+    """R X for R given by its three rows (each a component 3-vector)."""
+    x0, x1, x2 = X
+    a, b, c = R
+    return (
+        a[0] * x0 + a[1] * x1 + a[2] * x2,
+        b[0] * x0 + b[1] * x1 + b[2] * x2,
+        c[0] * x0 + c[1] * x1 + c[2] * x2,
+    )
+
+
 def _vunit_d(v, dv, sqrt):
     """unit(v), its derivative along dv, and |v| (as :func:`_unit_and_derivative`)."""
     r = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
@@ -214,23 +250,34 @@ def _vunit_d(v, dv, sqrt):
     return (u0, u1, u2), ((dv[0] - u0 * ud) / r, (dv[1] - u1 * ud) / r, (dv[2] - u2 * ud) / r), r
 
 
+def _fill(vecs, shape):
+    """Component 3-vectors as one array of shape ``shape + (len(vecs), 3)``."""
+    out = np.empty(shape + (len(vecs), 3), dtype=np.result_type(*(c for v in vecs for c in v)))
+    for k, v in enumerate(vecs):
+        for j in range(3):
+            out[..., k, j] = v[j]
+    return out
+
+
 def _as_array3(v, shape, scalar):
-    """A component 3-vector as an array of shape ``shape + (3,)``."""
+    """A component 3-vector as an array of shape ``shape + (3,)`` (scalar: shape is all ones)."""
     if scalar:
-        return np.array(v)
-    return np.stack([np.broadcast_to(c, shape) for c in v], axis=-1)
+        return np.array(v).reshape(shape + (3,)) if shape else np.array(v)
+    return _fill((v,), shape)[..., 0, :]
 
 
 def _as_array33(rows, shape, scalar):
     """Three component 3-vectors as the rows of an array of shape ``shape + (3, 3)``."""
     if scalar:
-        return np.array(rows)
-    return np.stack([_as_array3(r, shape, False) for r in rows], axis=-2)
+        return np.array(rows).reshape(shape + (3, 3)) if shape else np.array(rows)
+    return _fill(rows, shape)
 
 
-def _as_number(x, scalar):
-    """A component as the original code returned it (numpy scalar for one point)."""
-    return np.asarray(x)[()] if scalar else x
+def _as_number(x, scalar, shape=()):
+    """A component as the original code returned it (numpy scalar for one point of shape ())."""
+    if scalar:
+        return np.asarray(x).reshape(shape) if shape else np.asarray(x)[()]
+    return x
 
 
 class _FrameParts:
@@ -248,15 +295,23 @@ class _FrameParts:
 
     def to_frame(self, theta) -> Frame:
         sc = self.ops.scalar
-        shape = self.shape()
-        tshape = np.shape(theta)
-        a3 = lambda v, sh=shape: _as_array3(v, sh, sc)  # noqa: E731
+        if sc:  # few arrays, viewed: much cheaper than 13 small ones (grouped by dtype as before)
+            shape = np.shape(theta)  # all ones: one point, scalar parameters
+            s = np.array((*self.es, *self.ep)).reshape(shape + (2, 3))
+            b = np.array((*self.B, *self.E, *self.dB, *self.dE)).reshape(shape + (4, 3))
+            t = np.array((*self.n, *self.ey, *self.ez, *self.dn, *self.dey, *self.dez)).reshape(shape + (6, 3))
+            A = _as_array3(self.A, shape, sc)
+            margin = _as_number(self.margin, sc, shape)
+        else:
+            shape = self.shape()
+            s = _fill((self.es, self.ep), np.shape(theta))
+            b = _fill((self.B, self.E, self.dB, self.dE), shape)
+            t = _fill((self.n, self.ey, self.ez, self.dn, self.dey, self.dez), shape)
+            A = _as_array3(self.A, shape, sc)
+            margin = np.broadcast_to(self.margin, shape).copy()
         return Frame(
-            np.asarray(theta), a3(self.es, tshape), a3(self.ep, tshape), a3(self.A), a3(self.B),
-            a3(self.E), a3(self.dB), a3(self.dE), a3(self.n), a3(self.dn),
-            _as_array33((self.n, self.ey, self.ez), shape, sc),
-            _as_array33((self.dn, self.dey, self.dez), shape, sc),
-            np.broadcast_to(self.margin, shape).copy() if not sc else _as_number(self.margin, sc),
+            np.asarray(theta), s[..., 0, :], s[..., 1, :], A, b[..., 0, :], b[..., 1, :], b[..., 2, :],
+            b[..., 3, :], t[..., 0, :], t[..., 3, :], t[..., 0:3, :], t[..., 3:6, :], margin,
         )  # fmt: skip
 
 

@@ -21,11 +21,13 @@ Choices beyond MODEL.md, derived from first principles:
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from .kinematics import (
-    _CMATH_OPS, _MATH_OPS, _NP_OPS, P, _as_array3, _as_array33, _as_number, _frame_parts,
-    _scalar_view, _vadd, _vcross, _vdot, _vsub, _vunit_d, body_point, strut_axes,
+    _CMATH_OPS, _MATH_OPS, _NP_OPS, _POINT_ERRORS, P, _as_array3, _as_array33, _as_number, _frame_parts,
+    _scalar_view, _vadd, _vcross, _vdot, _vmat, _vsub, _vunit_d, body_point, strut_axes,
 )  # fmt: skip
 from .layout import IDX, MOMENT_ROWS, N_EQUATIONS, N_VARIABLES
 from .params import PARAM_NAMES, GearParams
@@ -58,12 +60,12 @@ def _th(z, i):
 # kinematics._FrameParts). Components are arrays on the batched path; for one point with scalar
 # parameters they are Python floats/complex handled by math/cmath, which avoids numpy's per-call
 # overhead on tiny arrays. Where a Python scalar operation raises (division by zero, math domain:
-# numpy would have returned inf/nan), the point is redone on the numpy path.
-_POINT_ERRORS = (ArithmeticError, ValueError)
+# numpy would have returned inf/nan), the point is redone on the numpy path (_POINT_ERRORS).
 
 
 def _point_ok(z) -> bool:
-    return z.ndim == 1 and z.dtype.char in "dD"
+    """One point (shape (41,), or any leading shape of ones) of double precision."""
+    return z.size == N_VARIABLES and z.ndim >= 1 and z.dtype.char in "dD"
 
 
 class _Geo:
@@ -75,15 +77,17 @@ class _Geo:
             sv = _scalar_view(p)
             if sv is not None:
                 try:
-                    self._build(z, z.tolist(), p, sv[0], sv[1], _CMATH_OPS if (sv[1] or z.dtype.char == "D") else _MATH_OPS)
+                    ops = _CMATH_OPS if (sv[1] or z.dtype.char == "D") else _MATH_OPS
+                    self._build(z, z.reshape(-1).tolist(), p, sv[0], ops)
                     return
                 except _POINT_ERRORS:
                     self.__dict__.clear()
-        self._build(z, np.moveaxis(z, -1, 0), p, p, None, _NP_OPS)
+        self._build(z, np.moveaxis(z, -1, 0), p, p, _NP_OPS)
 
-    def _build(self, z, zc, p, pv, cplx, ops):
-        self._z, self._p, self._pv, self._cplx, self._ops = z, p, pv, cplx, ops
-        self._scalar = sc = ops.scalar
+    def _build(self, z, zc, p, pv, ops):
+        """z: the variables; zc: its components (z[..., k] or Python scalars); p: the parameters
+        as given; pv: as used (p, or its Python-scalar view)."""
+        self._z, self._p, self._pv, self._scalar = z, p, pv, ops.scalar
         th = zc[TH1]
         f = _frame_parts(th, pv, ops)
         self._f = f
@@ -137,18 +141,13 @@ class _Geo:
             dB_dcg[i] = (-e[0] - a[0], -e[1] - a[1], -e[2] - a[2])
 
         # local coordinates of the hardpoints (x_loc = T X, rows of T: n, ey, ez)
-        def loc(X):
-            return (_vdot(n, X), _vdot(ey, X), _vdot(ez, X))
-
-        def dloc(X):
-            return (_vdot(dn, X), _vdot(dey, X), _vdot(dez, X))
-
-        self._A_l, self._dA_l = loc(A), dloc(A)
-        self._B_l, self._E_l = loc(B), loc(E)
-        self._dB_l = _vadd(dloc(B), loc(dB))
-        self._dE_l = _vadd(dloc(E), loc(dE))
-        self._loc = {i: loc(cgs[i]) for i in range(2, 6)}
-        self._dloc = {i: dloc(cgs[i]) for i in range(2, 6)}
+        T, dT = (n, ey, ez), (dn, dey, dez)
+        self._A_l, self._dA_l = _vmat(T, A), _vmat(dT, A)
+        self._B_l, self._E_l = _vmat(T, B), _vmat(T, E)
+        self._dB_l = _vadd(_vmat(dT, B), _vmat(T, dB))
+        self._dE_l = _vadd(_vmat(dT, E), _vmat(T, dE))
+        self._loc = {i: _vmat(T, cgs[i]) for i in range(2, 6)}
+        self._dloc = {i: _vmat(dT, cgs[i]) for i in range(2, 6)}
 
         # strut: moments about X
         c1, s1 = f.c, f.s
@@ -171,7 +170,7 @@ class _Geo:
 
     # -- the public attributes, as arrays (built on first use) ---------------------------------
     def _shape(self):
-        return () if self._scalar else np.broadcast_shapes(self._z.shape[:-1], self._f.shape())
+        return self._z.shape[:-1] if self._scalar else np.broadcast_shapes(self._z.shape[:-1], self._f.shape())
 
     def _dtype(self, z):
         f = self._f
@@ -191,7 +190,7 @@ def _geo_vec(attr):
 
 
 def _geo_num(attr):
-    return lambda g: _as_number(getattr(g, attr), g._scalar)
+    return lambda g: _as_number(getattr(g, attr), g._scalar, g._shape() if g._scalar else ())
 
 
 def _geo_vecs(attr):
@@ -225,7 +224,7 @@ def _inputs(z, p: P, geo: _Geo):
             sv = _scalar_view(p)
             pv = None if sv is None else sv[0]
         if pv is not None:
-            return z.tolist(), pv, _CMATH_OPS if z.dtype.char == "D" else _MATH_OPS
+            return z.reshape(-1).tolist(), pv, _CMATH_OPS if z.dtype.char == "D" else _MATH_OPS
     return np.moveaxis(z, -1, 0), p, _NP_OPS
 
 
@@ -236,7 +235,8 @@ def residual(z, p: P, geo: _Geo | None = None):
     zc, pv, ops = _inputs(z, p, geo)
     if ops.scalar:
         try:
-            return np.array(_residual_rows(zc, pv, geo, ops))
+            r = np.array(_residual_rows(zc, pv, geo, ops))
+            return r.reshape(z.shape[:-1] + (N_EQUATIONS,)) if z.ndim > 1 else r
         except _POINT_ERRORS:
             zc, pv, ops = np.moveaxis(z, -1, 0), p, _NP_OPS
     rows = _residual_rows(zc, pv, geo, ops)
@@ -317,11 +317,10 @@ def jacobian(z, p: P, geo: _Geo | None = None):
         except _POINT_ERRORS:
             zc, pv, ops = np.moveaxis(z, -1, 0), p, _NP_OPS
         else:
-            rows, cols, vals = zip(*ent)
-            vals = np.array(vals)
+            vals = np.array(list(map(_VALUE, ent)))
             J = np.zeros(N_EQUATIONS * N_VARIABLES, dtype=vals.dtype)
-            J[_flat_index(rows, cols)] = vals
-            return J.reshape(N_EQUATIONS, N_VARIABLES)
+            J[_flat_index(ent)] = vals
+            return J.reshape(z.shape[:-1] + (N_EQUATIONS, N_VARIABLES))
     ent = _jacobian_entries(zc, pv, geo, ops)
     J = np.zeros(z.shape[:-1] + (N_EQUATIONS, N_VARIABLES), dtype=geo._dtype(z))
     for row, col, v in ent:
@@ -329,16 +328,19 @@ def jacobian(z, p: P, geo: _Geo | None = None):
     return J
 
 
-_FLAT = [None, None, None]  # rows, cols, flat index of the Jacobian's entries (fixed pattern)
+_VALUE = operator.itemgetter(2)
+_FLAT = [None]  # flat positions of the Jacobian's entries: a fixed pattern (no data-dependent branch)
 
 
-def _flat_index(rows, cols):
-    if _FLAT[0] != rows or _FLAT[1] != cols:
+def _flat_index(ent):
+    flat = _FLAT[0]
+    if flat is None or len(flat) != len(ent):
+        rows, cols, _ = zip(*ent)
         flat = np.array(rows) * N_VARIABLES + np.array(cols)
         if len(np.unique(flat)) != len(flat):
             raise AssertionError("jacobian: an entry is set twice")
-        _FLAT[:] = rows, cols, flat
-    return _FLAT[2]
+        _FLAT[0] = flat
+    return flat
 
 
 def _jacobian_entries(z, p, geo: _Geo, ops):
