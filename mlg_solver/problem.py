@@ -56,6 +56,7 @@ class GearProblem:
         self.n = len(self.cols)
         self.w = row_scale(params)
         self._cache = (None, None)
+        self._jcache = (None, None)
 
     # -- layout -----------------------------------------------------------------------------
     def z(self, u, lam, mu=None):
@@ -98,14 +99,22 @@ class GearProblem:
         z, p, g = self._eval(u, lam, mu)
         return residual(z, p, g)
 
-    def jacobian(self, u, lam, mu=None):
+    def _full_jacobian(self, u, lam, mu):
+        """d(residual)/d(all 41 variables), cached with the frame for the last real point."""
         z, p, g = self._eval(u, lam, mu)
-        return jacobian(z, p, g)[:, self.cols]
+        if self._jcache[0] is g:
+            return self._jcache[1]
+        J = jacobian(z, p, g)
+        if not np.iscomplexobj(z):
+            self._jcache = (g, J)
+        return J
+
+    def jacobian(self, u, lam, mu=None):
+        return self._full_jacobian(u, lam, mu)[:, self.cols]
 
     def _dname(self, name, u, lam, mu):
         if name in IDX:
-            z, p, g = self._eval(u, lam, mu)
-            return jacobian(z, p, g)[:, IDX[name]]
+            return self._full_jacobian(u, lam, mu)[:, IDX[name]]
         if name == self.parameter:
             return residual(self.z(u, lam + 1j * H, mu), self.pview(lam + 1j * H, mu)).imag / H
         return residual(self.z(u, lam, mu + 1j * H), self.pview(lam, mu + 1j * H)).imag / H
