@@ -13,10 +13,10 @@ export XDG_CACHE_HOME := $(CURDIR)/.xdg/cache
 .PHONY: env demo test bench clean
 
 env:
-	bash scripts/bootstrap.sh --with-colcon
+	bash scripts/bootstrap.sh --with-colcon --with-rerun
 
 demo: env
-	$(PY) -m mlg_solver.demo
+	$(PY) -m mlg_ros.demo
 
 test: env
 	$(PY) -m pytest -q --basetemp=$(CURDIR)/.pytest_tmp tests

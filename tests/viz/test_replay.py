@@ -1,0 +1,365 @@
+"""`mlg replay`: MCAP recordings of real sweeps (mlg_ros.recorder) -> .rrd, read back with rerun's
+chunk reader and compared with the solver: entity paths, number of steps, joint positions, the
+force series, the folds; families and fold curves; files cut short; what is imported; binding.
+"""
+
+import math
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rr = pytest.importorskip("rerun")
+pytest.importorskip("rerun.chunk")
+pytest.importorskip("mcap_ros2")
+
+from conftest import cut  # noqa: E402
+
+from mlg_ros import replay as rp  # noqa: E402
+from mlg_solver.cli import main as mlg  # noqa: E402
+from mlg_solver.kinematics import P, kinematics  # noqa: E402
+from mlg_solver.params import GearParams  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+class Rrd:
+    """An .rrd read back: the static row and the rows of the ``step`` timeline, by column."""
+
+    def __init__(self, path):
+        from rerun.chunk import RrdReader
+
+        self.path = path
+        reader = RrdReader(str(path))
+        self.recordings = reader.recordings()
+        self.blueprints = reader.blueprints()
+        self.store = store = reader.stream().collect()
+        self.static = store.reader(None).to_arrow_table()
+        try:
+            self.steps = store.reader("step").to_arrow_table()
+        except ValueError:  # no point at all: the timeline does not exist
+            self.steps = self.static.slice(0, 0)
+        self.entities = {name.split(":")[0] for name in self.static.column_names + self.steps.column_names if
+                         name.startswith("/")}  # fmt: skip
+
+    def s(self, entity, component):
+        """A static component (its one value)."""
+        return self.static.column(f"{entity}:{component}").to_pylist()[0]
+
+    def t(self, entity, component):
+        """A component per step row (None where the entity has no row)."""
+        return self.steps.column(f"{entity}:{component}").to_pylist()
+
+    def views(self):
+        """(display name, origin) of every view of the blueprint saved with the recording."""
+        from rerun.chunk import RrdReader
+
+        out = []
+        reader = RrdReader(str(self.path))
+        for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+            rb = chunk.to_record_batch()
+            names = rb.schema.names
+            if "ViewBlueprint:display_name" in names and "ViewBlueprint:space_origin" in names:
+                out.append((rb.column("ViewBlueprint:display_name").to_pylist()[0][0],
+                            rb.column("ViewBlueprint:space_origin").to_pylist()[0][0]))  # fmt: skip
+        return out
+
+    def timeline(self, name):
+        return self.store.reader(name).to_arrow_table().column(name).to_pylist()
+
+    def axes(self, plot):
+        cols = ("x_min", "x_max", "y_min", "y_max", "x_label", "y_label")
+        return rp.PlotAxes.from_values({c: self.s(f"/plots/{plot}/axes", c)[0] for c in cols})
+
+
+@pytest.fixture(scope="module")
+def branch_rrd(bags, tmp_path_factory):
+    out = tmp_path_factory.mktemp("rrd") / "branch.rrd"
+    assert mlg(["replay", str(bags["branch"]), "--save", str(out)]) == 0
+    return Rrd(out)
+
+
+def _key(rrd, prefix):
+    (key,) = {e[len(prefix):].split("/")[0] for e in rrd.entities if e.startswith(prefix)}
+    return key
+
+
+def test_branch_entities_and_steps(branch_rrd, branch):
+    r = branch_rrd
+    assert len(r.recordings) == 1 and len(r.blueprints) == 1  # the layout travels with the data
+    key = _key(r, "/series/")
+    expected = {
+        "/world", "/world/frame", "/world/traces", "/world/folds",
+        *(f"/world/gear/{e}" for e in ("strut", "sidestay", "lockstay", "actuator", "actuator_ends", "joints", "wheel",
+                                       "sidestay_normal")),
+        *(f"/plots/{p}/{e}" for p in ("force_theta", "force_length", "length_theta")
+          for e in ("axes", "grid", "ticks/x", "ticks/y", "title", "cursor", f"curves/{key}")),
+        "/plots/force_theta/folds", "/plots/force_length/folds", "/plots/force_length/rectangle",
+        *(f"/series/{key}/{n}" for n in ("F_act_kN", "L_act_m", "F_unlock_kN", "theta1_deg")),
+        "/notes", "/log",
+    }  # fmt: skip
+    assert expected <= r.entities, sorted(expected - r.entities)
+    assert "/plots/family/axes" not in r.entities  # one branch: no family plot
+    n = len(branch.theta1)
+    rows = [i for i, v in enumerate(r.t("/world/gear/joints", "Points3D:positions")) if v is not None]
+    assert len(rows) == n == len(r.steps)  # one row per branch point
+    assert r.steps.column("step").to_pylist() == list(range(n))  # step = BranchPoint.index for one branch
+    # the Theta1 timeline, in millidegrees, and the wall clock of the recording
+    th = r.timeline("theta1_mdeg")
+    assert sorted(th) == sorted(np.round(np.degrees(branch.theta1) * 1e3).astype(int).tolist())
+    assert len(r.timeline("computed_at")) == n
+    # Z down: ViewCoordinates RIGHT_HAND_Z_DOWN (X right, Y back, Z down) on the world
+    assert r.s("/world", "ViewCoordinates:xyz") == [[3, 6, 2]]
+
+
+def test_joints_and_gear_equal_the_solver(branch_rrd, branch):
+    r = branch_rrd
+    p = GearParams()
+    k = kinematics(branch.theta1, P.of(p))
+    J = np.array(r.t("/world/gear/joints", "Points3D:positions"), float)  # (n, 6, 3), float32 in the file
+    want = np.stack([k.joints[j] for j in "OABCDE"], axis=1)
+    assert J.shape == want.shape
+    assert np.max(np.abs(J - want)) < 2e-6  # metres; rerun stores positions as float32
+    assert r.s("/world/gear/joints", "Points3D:labels") == list("OABCDE")
+    # strut: O to the wheel at L1 e_s
+    strut = np.array(r.t("/world/gear/strut", "LineStrips3D:strips"), float)[:, 0]
+    es = np.stack([0 * branch.theta1, np.cos(branch.theta1), np.sin(branch.theta1)], axis=-1)
+    assert np.max(np.abs(strut[:, 1] - p.L1 * es)) < 2e-6 and np.max(np.abs(strut[:, 0])) == 0
+    # actuator P = b e_s to Q = (0, c, -a): its length is the recorded (solver's) actuator length
+    act = np.array(r.t("/world/gear/actuator", "LineStrips3D:strips"), float)[:, 0]
+    a, b, psi = p.actuator.a, p.actuator.b, p.actuator.psi_d
+    assert np.max(np.abs(act[:, 0] - b * es)) < 2e-6
+    assert np.max(np.abs(act[:, 1] - [0.0, (a + b) * math.tan(psi), -a])) < 2e-6
+    assert np.max(np.abs(np.linalg.norm(act[:, 1] - act[:, 0], axis=1) - branch.actuator_length)) < 5e-6
+    # sidestay links A-C, C-B and lockstay D-C, D-E
+    side = np.array(r.t("/world/gear/sidestay", "LineStrips3D:strips"), float)
+    assert np.max(np.abs(side[:, 0, 1] - k.joints["C"])) < 2e-6 and np.max(np.abs(side[:, 1, 1] - k.joints["B"])) < 2e-6
+    lock = np.array(r.t("/world/gear/lockstay", "LineStrips3D:strips"), float)
+    assert np.max(np.abs(lock[:, 0, 0] - k.joints["D"])) < 2e-6 and np.max(np.abs(lock[:, 1, 1] - k.joints["E"])) < 2e-6
+    # the plane normal
+    n = np.array(r.t("/world/gear/sidestay_normal", "Arrows3D:vectors"), float)[:, 0]
+    assert np.max(np.abs(n / 0.5 - k.frame.n)) < 2e-6
+    # joint traces: B, C, D, E, wheel, P over the branch
+    traces = r.s("/world/traces", "LineStrips3D:strips")
+    assert len(traces) == 6 and np.max(np.abs(np.array(traces[1]) - k.joints["C"])) < 2e-6
+
+
+def test_force_series_and_curves_equal_the_branch(branch_rrd, branch):
+    r = branch_rrd
+    key = _key(r, "/series/")
+    F = np.array([v[0] for v in r.t(f"/series/{key}/F_act_kN", "Scalars:scalars")])
+    np.testing.assert_allclose(F * 1e3, branch.actuator_force, rtol=1e-14, atol=0)  # float64: exact
+    L = np.array([v[0] for v in r.t(f"/series/{key}/L_act_m", "Scalars:scalars")])
+    np.testing.assert_allclose(L, branch.actuator_length, rtol=1e-14, atol=0)
+    th = np.array([v[0] for v in r.t(f"/series/{key}/theta1_deg", "Scalars:scalars")])
+    np.testing.assert_allclose(th, np.degrees(branch.theta1), rtol=1e-14, atol=0)
+    # the 2D line strips, mapped back through the plot's logged axes
+    ax = r.axes("force_theta")
+    assert (ax.x_label, ax.y_label) == ("Theta1 [deg]", "F_act [kN]")
+    (strip,) = r.s(f"/plots/force_theta/curves/{key}", "LineStrips2D:strips")
+    xy = ax.from_view(np.array(strip, float))
+    np.testing.assert_allclose(xy[:, 0], np.degrees(branch.theta1), atol=1e-4)
+    np.testing.assert_allclose(xy[:, 1], branch.actuator_force / 1e3, atol=1e-3)
+    ax = r.axes("force_length")
+    (strip,) = r.s(f"/plots/force_length/curves/{key}", "LineStrips2D:strips")
+    xy = ax.from_view(np.array(strip, float))
+    np.testing.assert_allclose(xy[:, 0], branch.actuator_length, atol=1e-6)
+    # the cursor follows the branch point by point
+    cur = ax.from_view(np.array([v[0] for v in r.t("/plots/force_length/cursor", "Points2D:positions")], float))
+    np.testing.assert_allclose(cur[:, 1], branch.actuator_force / 1e3, atol=1e-3)
+
+
+def test_folds_where_the_branch_says(branch_rrd, branch):
+    r = branch_rrd
+    assert len(branch.folds) == 2
+    ax = r.axes("force_theta")
+    pts = ax.from_view(np.array(r.s("/plots/force_theta/folds", "Points2D:positions"), float))
+    want = np.array([(math.degrees(f.theta1), f.actuator_force / 1e3) for f in branch.folds])
+    np.testing.assert_allclose(pts, want, atol=1e-3)
+    labels = r.s("/plots/force_theta/folds", "Points2D:labels")
+    assert [lab.split()[0] for lab in labels] == [f.kind for f in branch.folds]
+    p3 = np.array(r.s("/world/folds", "Points3D:positions"), float)  # the wheel at the fold angles
+    t = np.array([f.theta1 for f in branch.folds])
+    np.testing.assert_allclose(p3, GearParams().L1 * np.stack([0 * t, np.cos(t), np.sin(t)], -1), atol=2e-6)
+    # the retraction diagram's bounding rectangle: F_max x stroke, with the recorded efficiency
+    rect = r.t("/plots/force_length/rectangle", "LineStrips2D:strips")[0][0]
+    xy = r.axes("force_length").from_view(np.array(rect, float))
+    m = branch.metrics
+    assert abs(xy[:, 1].max() - m.peak_force / 1e3) < 1e-3 and abs(np.ptp(xy[:, 0]) - m.stroke) < 1e-6
+    assert f"efficiency {100 * m.efficiency:.1f} %" in r.t("/plots/force_length/rectangle", "LineStrips2D:labels")[0][0]
+
+
+def test_colours_consistent_between_3d_and_plots(branch_rrd):
+    r = branch_rrd
+    key = _key(r, "/series/")
+    curve = r.s(f"/plots/force_theta/curves/{key}", "LineStrips2D:colors")
+    actuator = r.t("/world/gear/actuator", "LineStrips3D:colors")[0]
+    assert curve == actuator
+    assert r.s("/plots/force_theta/folds", "Points2D:colors") == r.s("/world/folds", "Points3D:colors")
+
+
+def test_blueprint(branch_rrd, bags, tmp_path):
+    """The saved layout: a 3D view of the world, the three force plots, series, log and notes;
+    every view's origin holds data. A family adds the family plot."""
+    views = dict((o, n) for n, o in branch_rrd.views())
+    assert set(views) == {"world", "notes", "plots/force_theta", "plots/force_length", "plots/length_theta", "series",
+                          "log"}  # fmt: skip
+    assert "Z down" in views["world"] and "[kN]" in views["plots/force_theta"]
+    for origin in views:
+        assert any(e == f"/{origin}" or e.startswith(f"/{origin}/") for e in branch_rrd.entities), origin
+    out = tmp_path / "family.rrd"
+    assert mlg(["replay", str(bags["family"]), "--save", str(out)]) == 0
+    assert "plots/family" in {o for _, o in Rrd(out).views()}
+
+
+def test_notes_complete(branch_rrd):
+    text = branch_rrd.s("/notes", "TextDocument:text")[0]
+    assert "Incomplete" not in text and "branch.mcap" in text and "Z down" in text
+    assert branch_rrd.s("/log", "TextLog:level") == ["INFO"]
+
+
+# --------------------------------------------------------------------------------------------
+def test_family(bags, tmp_path):
+    from mlg_solver.retraction import compute_branch
+
+    rec = rp.read_bag(bags["family"])
+    assert rec.complete and rec.is_family and rec.family_parameter == "psi_d"
+    psis = [round(math.degrees(b.parameter_value), 9) for b in rec.branches]
+    assert psis == [6, 18, 30, 42]
+    assert len({b.colour for b in rec.branches}) == 4
+    for b in rec.branches:  # every member's actuator drawn with its own psi_d matches its recorded length
+        assert b.actuator_length_error < 1e-9 and b.summary is not None
+    m18 = compute_branch(GearParams().with_actuator(psi_d=math.radians(18)))
+    np.testing.assert_allclose(rec.branches[1].actuator_force, m18.actuator_force, rtol=1e-14)
+    out = tmp_path / "family.rrd"
+    assert mlg(["replay", str(bags["family"]), "--save", str(out)]) == 0
+    r = Rrd(out)
+    curves = {e for e in r.entities if e.startswith("/plots/force_theta/curves/")}
+    assert len(curves) == 4
+    assert {"/plots/family/axes", "/plots/family/peak_force", "/plots/force_theta/fold_locus/maxima"} <= r.entities
+    # the locus of maxima joins the members' maxima in psi_d order
+    maxima = sorted((f for f in rec.folds if f.kind == rp.FOLD_MAXIMUM), key=lambda f: f.parameter_value)
+    assert len(maxima) >= 2
+    (strip,) = r.s("/plots/force_theta/fold_locus/maxima", "LineStrips2D:strips")
+    xy = r.axes("force_theta").from_view(np.array(strip, float))
+    np.testing.assert_allclose(xy, [(math.degrees(f.theta1), f.actuator_force / 1e3) for f in maxima], atol=1e-3)
+    # the family plot: peak force against psi_d, from the recorded summaries
+    (strip,) = r.s("/plots/family/peak_force", "LineStrips2D:strips")
+    xy = r.axes("family").from_view(np.array(strip, float))
+    np.testing.assert_allclose(xy[:, 0], psis, atol=1e-4)
+    np.testing.assert_allclose(xy[:, 1], [b.summary["peak_force"] / 1e3 for b in rec.branches], atol=1e-3)
+    assert len(r.steps) == sum(b.n for b in rec.branches)  # the step timeline runs over every member
+
+
+def test_fold_curve(bags, tmp_path):
+    rec = rp.read_bag(bags["fold_curve"])
+    (fc,) = rec.branches
+    assert fc.is_fold_curve and not rec.is_family and rec.family_parameter == "psi_d"
+    assert fc.actuator_length_error < 1e-9  # psi_d per point from BranchPoint.parameter_value
+    out = tmp_path / "fc.rrd"
+    assert mlg(["replay", str(bags["fold_curve"]), "--save", str(out)]) == 0
+    r = Rrd(out)
+    (e,) = [e for e in r.entities if e.startswith("/plots/family/fold_curves/")]
+    (strip,) = r.s(e, "LineStrips2D:strips")
+    xy = r.axes("family").from_view(np.array(strip, float))
+    np.testing.assert_allclose(xy[:, 0], np.degrees(fc.parameter_values), atol=1e-4)
+
+
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("fraction", [0.08, 0.5, 0.97])
+def test_truncated_file(bags, branch, tmp_path, fraction):
+    """A run killed mid-write: the file ends anywhere (inside a chunk, in the summary); what was
+    written before is shown, and the replay says the file is incomplete."""
+    bag = cut(bags["branch"], tmp_path / "cut.mcap", fraction)
+    rec = rp.read_bag(bag)
+    assert not rec.complete and rec.problem
+    (b,) = rec.branches
+    k = b.n
+    assert 0 < k <= len(branch.theta1)
+    np.testing.assert_array_equal(b.theta1, branch.theta1[:k])  # a prefix of the branch
+    np.testing.assert_array_equal(b.actuator_force, branch.actuator_force[:k])
+    out = tmp_path / "cut.rrd"
+    assert mlg(["replay", str(bag), "--save", str(out)]) == 0
+    r = Rrd(out)
+    assert len(r.steps) == k
+    assert r.s("/log", "TextLog:level") == ["WARN"] and "INCOMPLETE" in r.s("/log", "TextLog:text")[0]
+    assert "Incomplete recording" in r.s("/notes", "TextDocument:text")[0]
+
+
+def test_file_with_no_complete_chunk(bags, tmp_path):
+    bag = cut(bags["branch"], tmp_path / "head.mcap", size=200)
+    rec = rp.read_bag(bag)
+    assert not rec.complete and rec.branches == []
+    out = tmp_path / "head.rrd"
+    assert mlg(["replay", str(bag), "--save", str(out)]) == 0
+    assert "INCOMPLETE" in Rrd(out).s("/log", "TextLog:text")[0]
+
+
+def test_default_output_and_bad_input(bags, tmp_path, capsys):
+    bag = tmp_path / "b.mcap"
+    bag.write_bytes(Path(bags["branch"]).read_bytes())
+    assert mlg(["replay", str(bag)]) == 0
+    assert (tmp_path / "b.rrd").stat().st_size > 10_000 and "b.rrd" in capsys.readouterr().out
+    assert mlg(["replay", str(tmp_path / "missing.mcap")]) == 2
+    (tmp_path / "text.mcap").write_text("not a bag")
+    assert mlg(["replay", str(tmp_path / "text.mcap")]) == 2
+    assert rp.read_bag(tmp_path / "text.mcap").problem.startswith("not an MCAP file")
+    with pytest.raises(SystemExit) as exc:
+        mlg(["replay", str(bag), "--spawn", "--serve"])
+    assert exc.value.code == 2
+
+
+def _run(code, env=None):
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO, env=env)
+
+
+def test_imports(bags):
+    """Reading a bag needs neither rclpy nor rerun; the replay imports no rclpy; `mlg solve`
+    imports neither rerun nor matplotlib."""
+    bag, rrd = str(bags["branch"]), str(Path(bags["branch"]).with_suffix(".imports.rrd"))
+    code = (
+        "import sys\nfrom mlg_ros.replay import read_bag\n"
+        f"r = read_bag({bag!r})\nassert r.complete and r.branches[0].n > 50\n"
+        "assert 'rclpy' not in sys.modules and 'rerun' not in sys.modules, sorted(sys.modules)\n"
+        "from mlg_solver.cli import main\n"
+        f"assert main(['replay', {bag!r}, '--save', {rrd!r}]) == 0\n"
+        "assert 'rerun' in sys.modules and 'rclpy' not in sys.modules\n"
+    )  # fmt: skip
+    res = _run(code)
+    assert res.returncode == 0, res.stderr
+    res = _run("import sys\nfrom mlg_solver.cli import main\nassert main(['solve', '--theta1', '40', '--json']) == 0\n"
+               "assert 'rerun' not in sys.modules and 'matplotlib' not in sys.modules")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+
+
+def test_serve_binds_localhost(bags):
+    psutil = pytest.importorskip("psutil")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "mlg_solver.cli", "replay", str(bags["branch"]), "--serve",
+                             "--port", str(port), "--serve-seconds", "60"], stdout=subprocess.PIPE, text=True,
+                            cwd=REPO)  # fmt: skip
+    try:
+        t0 = time.monotonic()
+        line = ""
+        while "serving on" not in line and time.monotonic() - t0 < 60:
+            line = proc.stdout.readline()
+            assert line or proc.poll() is None, "replay exited before serving"
+        assert "serving on" in line and "127.0.0.1" in line
+        listening = [c for c in psutil.Process(proc.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+        assert any(c.laddr.port == port for c in listening), listening
+        assert all(c.laddr.ip == "127.0.0.1" for c in listening), listening
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+
