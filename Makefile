@@ -21,8 +21,13 @@ demo: env
 test: env
 	$(PY) -m pytest -q --basetemp=$(CURDIR)/.pytest_tmp tests
 
+AUTO_PY ?= /tmp/autovenv/bin/python
+
 bench: env
 	$(PY) bench/bench_solver.py
+	$(PY) bench/bench_ros_load.py
+	@if [ -x "$(AUTO_PY)" ]; then $(AUTO_PY) bench/bench_auto.py; \
+	else echo "bench_auto: no bifpy venv at $(AUTO_PY) (see bench/README_auto.md); skipped"; fi
 
 clean:
 	rm -rf .pytest_tmp .ros_log .xdg

@@ -36,7 +36,7 @@ from mlg_solver.kinematics import P, kinematics
 from mlg_solver.layout import BRANCH, IDX
 from mlg_solver.metrics import DEFAULT_START, Metrics, metrics_from_curve
 from mlg_solver.model import residual
-from mlg_solver.params import AssemblyError, GearParams, ParameterError
+from mlg_solver.params import AssemblyError, GearParams, ParameterError, finite_number
 from mlg_solver.problem import GearProblem
 from mlg_solver.retraction import branch_stream, fold_curve_run, resolve_unlock
 
@@ -130,14 +130,7 @@ class Unlock(str, Enum):
     FROM_START_POINT = "start"  # F_unlock held at its start-point value (F_act = 0 at the start)
 
 
-def _finite(name, value):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ParameterError(name, f"must be finite, got {value!r}")
-    return v
+_finite = finite_number  # ParameterError naming the field unless a finite number
 
 
 def _member_params(params: GearParams, vary: str, value: float) -> GearParams:

@@ -27,7 +27,7 @@ from mlg_msgs.msg import ActuatorGeometry, BranchPoint, BranchSummary, Fold, Gea
 from mlg_msgs.srv import SolveEquilibrium
 
 from mlg_solver.metrics import DEFAULT_START, PEAK_FOLD_MAXIMUM, PEAK_RETRACTED_HOLD, PEAK_START
-from mlg_solver.params import AssemblyError, GearParams, ParameterError
+from mlg_solver.params import AssemblyError, GearParams, ParameterError, finite_number
 
 from .compute import GearStateData, SweepBranchEnd, SweepFold, SweepKind, SweepPoint, SweepSpec, Unlock
 
@@ -113,14 +113,7 @@ def _renamed(exc: ParameterError, prefix: str = "") -> ParameterError:
     return ParameterError(name, text)
 
 
-def _number(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ParameterError(name, f"must be finite, got {value!r}")
-    return v
+_number = finite_number  # ParameterError naming the field unless a finite number
 
 
 def apply_named(base: GearParams, named: dict, *, prefix: str = "") -> GearParams:

@@ -128,13 +128,18 @@ class ActuatorGeometry:
         return (self.a + self.b) * math.tan(self.psi_d)
 
 
-def _finite(name, value):
+def finite_number(name, value) -> float:
+    """``float(value)``, or a ParameterError naming ``name`` if it is not a finite number."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise ParameterError(name, f"must be a number, got {value!r}") from None
     if not math.isfinite(v):
         raise ParameterError(name, f"must be finite, got {value!r}")
+    return v
+
+
+_finite = finite_number
 
 
 @dataclass(frozen=True)

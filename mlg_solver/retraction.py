@@ -341,7 +341,7 @@ def family(params=None, vary="psi_d", values=(), theta_start=DEFAULT_START, thet
     for v in values if method == "continue" else ():
         if should_stop is not None and should_stop():
             break
-        br = compute_branch(_member_params(params, vary, v), theta_start, theta_end, unlock)
+        br = compute_branch(_member_params(params, vary, v), theta_start, theta_end, unlock, should_stop=should_stop)
         base = base or br
         m = FamilyMember(v, br.theta1, br.actuator_force, br.actuator_length, br.folds, br.metrics)
         members.append(m)
