@@ -51,43 +51,6 @@ def dot(u, v):
     return (u * v).sum(axis=-1)
 
 
-def cross(u, v):
-    """Cross product over the last axis (np.cross is slow on small arrays)."""
-    u0, u1, u2 = u[..., 0], u[..., 1], u[..., 2]
-    v0, v1, v2 = v[..., 0], v[..., 1], v[..., 2]
-    return np.stack([u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0], axis=-1)
-
-
-def _norm(v):
-    return np.sqrt(dot(v, v))
-
-
-def _unit_and_derivative(v, dv):
-    n = _norm(v)[..., None]
-    u = v / n
-    du = (dv - u * dot(u, dv)[..., None]) / n
-    return u, du
-
-
-def strut_axes(theta):
-    """e_s (along the strut), e_p (in-plane normal) and their Theta1-derivatives (de_s = e_p)."""
-    c, s = np.cos(theta), np.sin(theta)
-    z = np.zeros_like(c)
-    es = np.stack([z, c, s], axis=-1)
-    ep = np.stack([z, -s, c], axis=-1)
-    return es, ep
-
-
-def body_point(body, es, ep):
-    """Global position of a point with strut body coordinates (x, s, p), and its d/dTheta1."""
-    x, s, p = (np.asarray(v)[..., None] for v in body)
-    ex = np.zeros_like(es)
-    ex[..., 0] = 1.0
-    pos = x * ex + s * es + p * ep
-    dpos = s * ep - p * es
-    return pos, dpos
-
-
 @dataclass
 class Frame:
     """The sidestay plane and its local frame at one or many strut angles (with d/dTheta1)."""
@@ -243,7 +206,7 @@ def _vmat(R, X):
 
 
 def _vunit_d(v, dv, sqrt):
-    """unit(v), its derivative along dv, and |v| (as :func:`_unit_and_derivative`)."""
+    """unit(v), its derivative along dv, and |v|."""
     r = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     u0, u1, u2 = v[0] / r, v[1] / r, v[2] / r
     ud = u0 * dv[0] + u1 * dv[1] + u2 * dv[2]
@@ -321,9 +284,9 @@ def _frame_parts(th, p, ops: _Ops) -> _FrameParts:
     f.ops, f.th = ops, th
     c, s = ops.cos(th), ops.sin(th)
     f.c, f.s = c, s
-    f.es = (0.0, c, s)  # strut_axes
+    f.es = (0.0, c, s)  # along the strut; e_p = de_s/dTheta1
     f.ep = (0.0, -s, c)
-    # body_point: P = x e_X + s e_s + p e_p, dP/dTheta1 = s e_p - p e_s
+    # a body point: P = x e_X + s e_s + p e_p, dP/dTheta1 = s e_p - p e_s
     bs, bp, es_, ep_ = p.B_s, p.B_p, p.E_s, p.E_p
     f.B = B = (p.B_x, bs * c - bp * s, bs * s + bp * c)
     f.dB = dB = (0.0, -(bs * s) - bp * c, bs * c - bp * s)

@@ -27,7 +27,7 @@ import numpy as np
 
 from .kinematics import (
     _CMATH_OPS, _MATH_OPS, _NP_OPS, _POINT_ERRORS, P, _as_array3, _as_array33, _as_number, _frame_parts,
-    _scalar_view, _vadd, _vcross, _vdot, _vmat, _vsub, _vunit_d, body_point, strut_axes,
+    _scalar_view, _vadd, _vcross, _vdot, _vmat, _vsub, _vunit_d,
 )  # fmt: skip
 from .layout import IDX, MOMENT_ROWS, N_EQUATIONS, N_VARIABLES
 from .params import PARAM_NAMES, GearParams
@@ -531,4 +531,4 @@ def unlock_direction(fr) -> np.ndarray:
     return -fr.T[..., 2, :]
 
 
-__all__ = ["residual", "jacobian", "dparams", "row_scale", "unlock_direction", "body_point", "strut_axes"]
+__all__ = ["residual", "jacobian", "dparams", "row_scale", "unlock_direction"]

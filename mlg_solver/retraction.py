@@ -32,7 +32,6 @@ from .continuation import (
     StopInfo,
     continuation,
     fold_curve,
-    locate_fold,
 )
 from .equilibrium import solve
 from .kinematics import P, actuator_length, actuator_lever

@@ -166,8 +166,9 @@ def equilibrium_batch(params, theta1, a=None, b=None, psi_d=None, unlock_force=N
         zz = np.broadcast_to(z, shape + (N_VARIABLES,)).copy()
         zz[..., IDX["F_act"]] = F
         zz[..., IDX["L_act"]] = L
-        vec = list(_param_array(params))  # scalars, except the actuator geometry per point
-        from .params import PARAM_INDEX
+        from .params import PARAM_INDEX, param_vector
+
+        vec = list(param_vector(params))  # scalars, except the actuator geometry per point
 
         vec[PARAM_INDEX["a"]] = np.broadcast_to(a, shape)
         vec[PARAM_INDEX["b"]] = np.broadcast_to(b, shape)
@@ -184,8 +185,3 @@ def equilibrium_batch(params, theta1, a=None, b=None, psi_d=None, unlock_force=N
         np.broadcast_to(theta1, shape), F, L, np.broadcast_to(fu, shape), z, rn, ok & (rn < 1e-8 if check else ok)
     )
 
-
-def _param_array(params):
-    from .params import param_vector
-
-    return param_vector(params)
