@@ -17,7 +17,10 @@ import json
 import math
 import sys
 
-from mlg_solver.cli import COMMANDS, EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, add_gear_options, json_clean, params_from_args
+from mlg_solver.cli import (
+    COMMANDS, EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, add_gear_options, add_solve_point_options, json_clean, params_from_args,
+    solve_mode,
+)  # fmt: skip
 
 EXIT_UNAVAILABLE = 3
 KINDS = {"branch": "branch", "family-psi-d": "family_psi_d", "family-b": "family_b", "fold-curve": "fold_curve"}
@@ -43,7 +46,7 @@ def cmd_call_solve(args) -> int:
             raise ParameterError("theta1", f"must be finite, got {args.theta1!r}")
     except ParameterError as exc:
         return _error(str(exc), EXIT_BAD_INPUT)
-    mode = "force" if args.force is not None else ("start_point" if args.start_point else "theta")
+    mode = solve_mode(args)
 
     from . import convert
     from .client import NodeUnavailable, RosClient
@@ -120,11 +123,7 @@ def register(sub):
     csub = cp.add_subparsers(dest="call_command", required=True, parser_class=type(cp))
 
     sp = csub.add_parser("solve", help="one equilibrium through solver_node's solve_equilibrium service")
-    sp.add_argument("--theta1", type=float, help="strut angle [deg], 90 deployed, 0 retracted")
-    add_gear_options(sp)
-    g = sp.add_mutually_exclusive_group()
-    g.add_argument("--force", type=float, help="F_act given [N], Theta1 free (--theta1 is the initial guess)")
-    g.add_argument("--start-point", action="store_true", help="F_act = M = 0, F_unlock free (paper Sec. 2.4)")
+    add_solve_point_options(sp)
     sp.add_argument("--service", default="solve_equilibrium", help="service name (default solve_equilibrium)")
     sp.add_argument("--timeout", type=float, default=10.0, help="seconds for discovery and the answer (default 10)")
     sp.add_argument("--json", action="store_true", help="accepted for symmetry with `mlg solve`: output is always JSON")

@@ -33,7 +33,7 @@ from mlg_solver.continuation import FoldPoint as _EngineFold
 from mlg_solver.continuation import StopInfo as _EngineStop
 from mlg_solver.equilibrium import Equilibrium, solve
 from mlg_solver.kinematics import P, kinematics
-from mlg_solver.layout import BRANCH, IDX
+from mlg_solver.layout import BRANCH, IDX, VariablesView
 from mlg_solver.metrics import DEFAULT_START, Metrics, metrics_from_curve
 from mlg_solver.model import residual
 from mlg_solver.params import AssemblyError, GearParams, ParameterError, finite_number
@@ -235,7 +235,7 @@ class SweepSpec:
 
 
 @dataclass(frozen=True)
-class SweepPoint:
+class SweepPoint(VariablesView):
     """One computed point: a branch point, or a point of a fold curve (then itself a fold)."""
 
     branch: int  # member index (0 for a branch and a fold curve)
@@ -245,22 +245,6 @@ class SweepPoint:
     params: GearParams = field(repr=False)  # the member's parameters (F_unlock as used)
     z: np.ndarray = field(repr=False)  # the 41 variables
     state: GearStateData = field(repr=False)
-
-    @property
-    def theta1(self) -> float:
-        return float(self.z[IDX["theta1"]])
-
-    @property
-    def actuator_force(self) -> float:
-        return float(self.z[IDX["F_act"]])
-
-    @property
-    def actuator_length(self) -> float:
-        return float(self.z[IDX["L_act"]])
-
-    @property
-    def unlock_force(self) -> float:
-        return float(self.z[IDX["F_unlock"]])
 
 
 @dataclass(frozen=True)

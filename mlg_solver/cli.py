@@ -36,6 +36,20 @@ def add_gear_options(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--other-lock-knee", action="store_true", help="lockstay knee D on the other side of line CE")
 
 
+def add_solve_point_options(ap: argparse.ArgumentParser) -> None:
+    """--theta1 and the mode flags (--force | --start-point) of `mlg solve` and `mlg call solve`."""
+    ap.add_argument("--theta1", type=float, help="strut angle [deg], 90 deployed, 0 retracted")
+    add_gear_options(ap)
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--force", type=float, help="F_act given [N], Theta1 free (--theta1 is the initial guess)")
+    g.add_argument("--start-point", action="store_true", help="F_act = M = 0, F_unlock free (paper Sec. 2.4)")
+
+
+def solve_mode(args) -> str:
+    """The solve mode chosen by the flags of :func:`add_solve_point_options`."""
+    return "force" if args.force is not None else ("start_point" if args.start_point else "theta")
+
+
 def params_from_args(args):
     """GearParams from the shared options; raises ParameterError on bad values."""
     from .params import GearParams, ParameterError, apply_overrides
@@ -119,7 +133,7 @@ def cmd_solve(args) -> int:
         if args.theta1 is None:
             raise ParameterError("theta1", "--theta1 DEG is required (the initial guess with --force)")
         params = params_from_args(args)
-        mode = "force" if args.force is not None else ("start_point" if args.start_point else "theta")
+        mode = solve_mode(args)
         eq = solve(params, math.radians(args.theta1), mode=mode, actuator_force=args.force)
     except ParameterError as exc:
         return _bad_input(exc, args.json)
@@ -242,11 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="mlg", description="Quasi-static analysis of an aircraft main landing gear mechanism.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sp = sub.add_parser("solve", help="one equilibrium: Theta1 given (default), F_act given, or start point")
-    sp.add_argument("--theta1", type=float, help="strut angle [deg], 90 deployed, 0 retracted")
-    add_gear_options(sp)
-    g = sp.add_mutually_exclusive_group()
-    g.add_argument("--force", type=float, help="F_act given [N], Theta1 free (--theta1 is the initial guess)")
-    g.add_argument("--start-point", action="store_true", help="F_act = M = 0, F_unlock free (paper Sec. 2.4)")
+    add_solve_point_options(sp)
     sp.add_argument("--json", action="store_true", help="print one JSON object")
     sp.set_defaults(func=cmd_solve)
     pp = sub.add_parser("params", help="list every parameter (unit, default) and the state order of each mode")

@@ -17,7 +17,7 @@ from enum import Enum
 import numpy as np
 
 from .kinematics import P, check_assembly, kinematics
-from .layout import IDX, MODES, N_VARIABLES, VARIABLE_NAMES, Mode
+from .layout import IDX, MODES, N_VARIABLES, VARIABLE_NAMES, Mode, VariablesView
 from .model import _Geo, jacobian, residual, row_scale
 from .newton import newton
 from .params import GearParams, ParameterError
@@ -39,7 +39,7 @@ class Reason(str, Enum):
 
 
 @dataclass(frozen=True)
-class Equilibrium:
+class Equilibrium(VariablesView):
     """One solved (or failed) equilibrium. Forces in N, lengths in m, angles in rad."""
 
     converged: bool
@@ -51,22 +51,6 @@ class Equilibrium:
     iterations: int
     params: GearParams = field(repr=False)
     warnings: tuple = ()
-
-    @property
-    def theta1(self) -> float:
-        return float(self.z[IDX["theta1"]])
-
-    @property
-    def actuator_force(self) -> float:
-        return float(self.z[IDX["F_act"]])
-
-    @property
-    def actuator_length(self) -> float:
-        return float(self.z[IDX["L_act"]])
-
-    @property
-    def unlock_force(self) -> float:
-        return float(self.z[IDX["F_unlock"]])
 
     def states(self) -> dict[str, float]:
         """The 39 unknowns of this mode, by name, in the published order."""

@@ -55,6 +55,26 @@ FORCE_ROWS = slice(20, 39)
 MOMENT_ROWS = (20, 23, 26, 29, 30)
 
 
+class VariablesView:
+    """Named accessors for classes holding the 41 variables as ``z`` (layout order)."""
+
+    @property
+    def theta1(self) -> float:
+        return float(self.z[IDX["theta1"]])
+
+    @property
+    def actuator_force(self) -> float:
+        return float(self.z[IDX["F_act"]])
+
+    @property
+    def actuator_length(self) -> float:
+        return float(self.z[IDX["L_act"]])
+
+    @property
+    def unlock_force(self) -> float:
+        return float(self.z[IDX["F_unlock"]])
+
+
 @dataclass(frozen=True)
 class Mode:
     """Which quantities are held fixed; the unknowns are the other variables plus ``free_params``.
