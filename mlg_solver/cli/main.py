@@ -353,15 +353,17 @@ def main(argv=None) -> int:
 def _registered_commands():
     """The ``register(subparsers)`` functions of the subcommands other modules contribute through
     the ``mlg.commands`` entry points (pyproject.toml), as ros2cli registers its verbs. A
-    distribution that is installed but cannot be imported (an optional part missing) is skipped."""
+    command whose module is not installed (an optional part missing) is skipped; any other import
+    error inside an installed command is raised."""
     from importlib.metadata import entry_points
 
     for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
         try:
             yield ep.load()
         except ImportError as exc:
-            top = ep.value.split(".")[0]
-            if exc.name not in (top, ep.value.split(":")[0]):
+            module = ep.value.split(":")[0]
+            parents = {".".join(module.split(".")[: i + 1]) for i in range(module.count(".") + 1)}
+            if exc.name not in parents:  # the command's own module (or a package above) is absent
                 raise
 
 
