@@ -51,6 +51,7 @@ class Equilibrium(VariablesView):
     iterations: int
     params: GearParams = field(repr=False)
     warnings: tuple = ()
+    other_theta1: tuple = ()  # mode "force" with other_roots: the other roots [rad], nearest the guess first
 
     @property
     def layout(self):
@@ -141,11 +142,14 @@ def solve(
     guess: "Equilibrium | np.ndarray | None" = None,
     tol: float = 1e-10,
     max_iter: int = 30,
+    other_roots: bool = False,
 ) -> Equilibrium:
     """Equilibrium of the gear.
 
     mode ``"theta"``: ``theta1`` [rad] given, F_act free (F_unlock = ``params.unlock_force``).
-    mode ``"force"``: ``actuator_force`` [N] given, Theta1 free; ``theta1`` is the initial guess.
+    mode ``"force"``: ``actuator_force`` [N] given, Theta1 free: the root of F_act(Theta1) =
+    ``actuator_force`` nearest the guess ``theta1`` (:func:`force_roots`); ``other_roots``: the other
+    roots are kept in ``Equilibrium.other_theta1`` and named in a warning.
     mode ``"start_point"``: ``theta1`` given, F_act = 0 and M = 0, F_unlock free.
     ``guess``: a nearby :class:`Equilibrium` (or 41-vector) to start Newton from instead of the
     closed form.
@@ -163,6 +167,7 @@ def solve(
         if actuator_force is None or not math.isfinite(float(actuator_force)):
             raise ParameterError("actuator_force", f"must be a finite force [N] in force mode, got {actuator_force!r}")
     warnings = []
+    others = ()
     if guess is not None or mode == "force":
         check_gear_assembly(np.array(t), params)
     if guess is not None:
@@ -172,13 +177,14 @@ def solve(
         if mode != "force":
             z0[IDX["theta1"]] = t
     elif mode == "force":
-        t_root, others, note = _force_root(params, t, float(actuator_force))
-        if t_root is None:
+        roots, note = force_roots(params, float(actuator_force), t)
+        if not roots:
             z = np.full(layout.n_variables, np.nan)
             z[IDX["F_act"]] = float(actuator_force)
             z[IDX["F_unlock"]] = params.unlock_force
             return Equilibrium(False, mode, Reason.NO_SOLUTION, note, z, math.nan, 0, params)
-        if others:
+        t_root, others = roots[0], tuple(roots[1:])
+        if others and other_roots:
             warnings.append(
                 "other equilibria with this force at Theta1 = "
                 + ", ".join(f"{math.degrees(o):.4f}" for o in others)
@@ -247,13 +253,18 @@ def solve(
                 f"near the angle where the unlock force does no virtual work (lever {unlock_lever:.3g} m)"
             )
     ok = res.converged and reason == Reason.CONVERGED
+    if ok and not (np.all(np.isfinite(z)) and res.residual_norm <= tol):  # honest: no inf/NaN "solutions"
+        ok, reason = False, Reason.NEWTON_FAILED
+        message = (f"not a valid solution: scaled residual {res.residual_norm:.3g} (tolerance {tol:.3g}), "
+                   f"{int(np.sum(~np.isfinite(z)))} non-finite variables")  # fmt: skip
     if reason in (Reason.DEAD_POINT, Reason.UNLOCK_NO_WORK, Reason.FRAME_SINGULAR):
         # the free force and the internal forces mean nothing at a singular point
         free_force = [c for c in sysm.cols if layout.variable_names[c].split(".")[-1][0] in "FG"]
         z[free_force] = np.nan
     if warnings:
         message += "; warning: " + "; ".join(warnings)
-    return Equilibrium(ok, mode, reason, message, z, res.residual_norm, res.iterations, params, tuple(warnings))
+    return Equilibrium(ok, mode, reason, message, z, res.residual_norm, res.iterations, params, tuple(warnings),
+                       others if other_roots else ())
 
 
 def unlock_no_work_angle(params: GearParams, lo=math.radians(60), hi=math.radians(89.9)) -> float | None:
@@ -275,40 +286,45 @@ def unlock_no_work_angle(params: GearParams, lo=math.radians(60), hi=math.radian
     return 0.5 * (a + b)
 
 
-def _force_root(params, guess, target, n_grid=721):
-    """Strut angle with F_act(Theta1) = target nearest ``guess``, from the closed form.
+def force_roots(params, target, guess, n_grid=721, rounds=4, sub=32):
+    """Strut angles [rad] with F_act(Theta1) = ``target`` on the assembling part of [0, 89.99] deg
+    (closed form), nearest ``guess`` first; or (empty, message) if there is none.
 
-    Returns (theta, other roots, message). Bracketing on a grid over the assembling part of
-    [0, 90) deg, then bisection to rounding; Newton on the full system polishes afterwards.
+    Every sign change of F_act - target on a grid of ``n_grid`` angles brackets a root; all
+    brackets are narrowed together, ``rounds`` times, by a grid of ``sub`` + 1 angles inside each
+    (one vectorised closed-form evaluation per round), to a width of
+    89.99 deg / (n_grid - 1) / sub^rounds (about 1e-7 deg), and the root is the secant's zero in
+    the last bracket. Newton on the full system polishes it afterwards. One rule for ``mlg solve --force`` and the solver node.
     """
-    lo, hi = 0.0, math.radians(89.99)
-    th = np.linspace(lo, hi, n_grid)
-    st = statics(th, params)
     F_ACT = layout_for(params.n_stays).index["F_act"]
-    F = st.z[:, F_ACT]
-    ok = st.assembles & np.isfinite(F)
-    g = np.where(ok, F - target, np.nan)
-    idx = np.nonzero((g[:-1] * g[1:] <= 0) & np.isfinite(g[:-1]) & np.isfinite(g[1:]))[0]
+
+    def g(theta):
+        st = statics(theta.ravel(), params)
+        return np.where(st.assembles & np.isfinite(st.z[:, F_ACT]), st.z[:, F_ACT] - target, np.nan), st
+
+    th = np.linspace(0.0, math.radians(89.99), n_grid)
+    gv, st = g(th)
+    idx = np.nonzero((gv[:-1] * gv[1:] <= 0) & np.isfinite(gv[:-1]) & np.isfinite(gv[1:]))[0]
     if not len(idx):
-        Fo = F[ok]
+        ok = np.isfinite(gv)
+        Fo = st.z[ok, F_ACT]
         rng = f"[{Fo.min():.6g}, {Fo.max():.6g}] N" if len(Fo) else "empty"
-        return None, [], (
-            f"no equilibrium with F_act = {target:.6g} N for Theta1 in [0, 89.99] deg "
-            f"(F_act ranges over {rng} there)"
-        )
-    roots = []
-    for i in idx:
-        a, b, ga = th[i], th[i + 1], g[i]
-        for _ in range(60):
-            mid = 0.5 * (a + b)
-            gm = float(statics(np.array([mid]), params).z[0, F_ACT] - target)
-            if gm == 0:
-                a = b = mid
-                break
-            if np.sign(gm) == np.sign(ga):
-                a, ga = mid, gm
-            else:
-                b = mid
-        roots.append(0.5 * (a + b))
-    roots = sorted(set(round(r, 12) for r in roots), key=lambda r: abs(r - guess))
-    return roots[0], roots[1:], ""
+        return [], (f"no equilibrium with F_act = {target:.6g} N for Theta1 in [0, 89.99] deg "
+                    f"(F_act ranges over {rng} there)")  # fmt: skip
+    a, b, ga, gb = th[idx], th[idx + 1], gv[idx], gv[idx + 1]
+    t = np.linspace(0.0, 1.0, sub + 1)
+    rows = np.arange(len(a))
+    for _ in range(rounds):
+        grid = a[:, None] + (b - a)[:, None] * t[None, :]  # one row per bracket
+        gg = g(grid)[0].reshape(grid.shape)
+        change = (gg[:, :-1] * gg[:, 1:] <= 0) & np.isfinite(gg[:, :-1]) & np.isfinite(gg[:, 1:])
+        keep = change.any(axis=1)  # a bracket whose ends only just assemble may lose its root
+        j = np.argmax(change, axis=1)
+        a, ga = np.where(keep, grid[rows, j], a), np.where(keep, gg[rows, j], ga)
+        b, gb = np.where(keep, grid[rows, j + 1], b), np.where(keep, gg[rows, j + 1], gb)
+    with np.errstate(invalid="ignore", divide="ignore"):  # last step: the secant in the bracket
+        r = np.where(gb != ga, a - ga * (b - a) / (gb - ga), 0.5 * (a + b))
+    r = np.where((r >= a) & (r <= b), r, 0.5 * (a + b))
+    roots = sorted({round(float(x), 12) for x in r}, key=lambda r: abs(r - guess))
+    return roots, ""
+

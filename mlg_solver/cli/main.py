@@ -49,8 +49,9 @@ def add_solve_point_options(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--theta1", type=float, help="strut angle [deg], 90 deployed, 0 retracted")
     add_gear_options(ap)
     g = ap.add_mutually_exclusive_group()
-    g.add_argument("--force", type=float, help="F_act given [N], Theta1 free (--theta1 is the initial guess)")
+    g.add_argument("--force", type=float, help="F_act given [N], Theta1 free: the root nearest --theta1")
     g.add_argument("--start-point", action="store_true", help="F_act = M = 0, F_unlock free (paper Sec. 2.4)")
+    ap.add_argument("--other-roots", action="store_true", help="with --force: also list the other roots")
 
 
 def solve_mode(args) -> str:
@@ -133,6 +134,7 @@ def equilibrium_dict(eq) -> dict:
         "states": states,
         "message": eq.message,
         "warnings": list(eq.warnings),
+        "other_theta1_deg": [math.degrees(t) for t in eq.other_theta1],
         "units": {"forces": "N", "lengths": "m", "angles in states": "rad", "theta1_deg": "deg"},
     }
 
@@ -146,7 +148,8 @@ def cmd_solve(args) -> int:
             raise ParameterError("theta1", "--theta1 DEG is required (the initial guess with --force)")
         params = params_from_args(args)
         mode = solve_mode(args)
-        eq = solve(params, math.radians(args.theta1), mode=mode, actuator_force=args.force)
+        eq = solve(params, math.radians(args.theta1), mode=mode, actuator_force=args.force,
+                   other_roots=args.other_roots)  # fmt: skip
     except ParameterError as exc:
         return _bad_input(exc, args.json)
     d = equilibrium_dict(eq)

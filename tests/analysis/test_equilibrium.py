@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from mlg_solver.analysis.equilibrium import Reason, solve, unlock_no_work_angle
+from mlg_solver.analysis.equilibrium import Reason, force_roots, solve, unlock_no_work_angle
 from mlg_solver.gears.layout import IDX
 from mlg_solver.gears.model import residual, row_scale
 from mlg_solver.gears.params import DEFAULT_A, AssemblyError, GearParams, ParameterError, Sidestay, apply_overrides, param_vector
@@ -49,6 +49,47 @@ def test_exchange_of_roles_force_given_returns_theta():
         assert back.converged, back.message
         assert math.degrees(back.theta1) == pytest.approx(deg, abs=1e-8)
         assert back.actuator_force == f
+
+
+def _virtual_work_roots(params, target, n=1801):
+    """Roots of F_act(Theta1) = target on [0, 89.99] deg: a scan of the virtual-work force
+    (independent of the statics closed form), each sign change bisected to 1e-12 rad."""
+    def f(t):
+        return float(virtual_work_force(params, t)[0]) - target
+
+    th = np.linspace(0.0, math.radians(89.99), n)
+    fv = np.array([f(t) for t in th])
+    roots = []
+    for i in np.nonzero(fv[:-1] * fv[1:] <= 0)[0]:
+        a, b, fa = th[i], th[i + 1], fv[i]
+        while b - a > 1e-12:
+            m = 0.5 * (a + b)
+            if np.sign(f(m)) == np.sign(fa):
+                a, fa = m, f(m)
+            else:
+                b = m
+        roots.append(0.5 * (a + b))
+    return roots
+
+
+def test_force_mode_returns_the_root_nearest_the_guess_and_lists_others_only_when_asked():
+    params = GearParams()
+    target = 2e5  # three roots on the default gear (near 1.3, 72 and 89.5 deg)
+    expected = _virtual_work_roots(params, target)
+    assert len(expected) == 3
+    roots, note = force_roots(params, target, 0.0)
+    assert not note and sorted(roots) == pytest.approx(sorted(expected), abs=1e-9)
+    for root in expected:
+        for offset in (-0.004, 0.004):  # any guess nearer this root than the others returns it
+            eq = solve(params, root + offset, mode="force", actuator_force=target)
+            assert eq.converged and eq.theta1 == pytest.approx(root, abs=1e-9)
+            assert eq.other_theta1 == () and "other equilibria" not in eq.message
+    eq = solve(params, math.radians(60), mode="force", actuator_force=target, other_roots=True)
+    others = sorted(expected, key=lambda t: abs(t - math.radians(60)))[1:]
+    assert eq.other_theta1 == pytest.approx(others, abs=1e-9) and "other equilibria" in eq.message
+    # each listed root is an equilibrium with that force
+    for t in eq.other_theta1:
+        assert solve(params, t).actuator_force == pytest.approx(target, rel=1e-9)
 
 
 def test_force_mode_reports_no_solution():

@@ -52,6 +52,11 @@ def test_force_mode_and_start_point_cli():
     f = solve(GearParams(), math.radians(55)).actuator_force
     d = json.loads(mlg("solve", "--theta1", "50", "--force", repr(f), "--json", check_rc=0).stdout)
     assert d["mode"] == "force" and d["theta1_deg"] == pytest.approx(55, abs=1e-8)
+    assert d["other_theta1_deg"] == []  # listed only when asked
+    d = json.loads(mlg("solve", "--theta1", "50", "--force", repr(f), "--other-roots", "--json", check_rc=0).stdout)
+    eq = solve(GearParams(), math.radians(50), mode="force", actuator_force=f, other_roots=True)
+    assert d["theta1_deg"] == pytest.approx(55, abs=1e-8) and len(eq.other_theta1) >= 1
+    assert d["other_theta1_deg"] == pytest.approx([math.degrees(t) for t in eq.other_theta1], abs=1e-12)
     d = json.loads(mlg("solve", "--theta1", "89.5", "--start-point", "--json", check_rc=0).stdout)
     assert d["mode"] == "start_point" and d["actuator_force"] == 0 and d["unlock_force"] > 0
 
