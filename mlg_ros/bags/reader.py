@@ -1,11 +1,13 @@
-"""Reading a recorded sweep from its MCAP file, without ROS: ``read_bag(path) -> Recording``.
+"""Reading a recorded sweep from its bag, without ROS: ``read_bag(path) -> Recording``.
 
-Reads an MCAP file written by the sweep recorder (profile ``ros2``, ``cdr`` messages of
-``mlg_msgs``: BranchPoint with its full GearState, Fold, BranchSummary, GearParameters) with the
-MCAP libraries alone (``mcap`` and ``mcap_ros2.decoder``; no ROS graph, no rclpy, no rerun), groups
-the points into branches (family members: ``run_id/k``) and takes the gear from the recorded
-``gear_toml`` (or the GearParameters message). A file cut short (a run that was killed: no summary,
-no footer, maybe a torn chunk) is read up to the last complete record, with a note.
+``path``: the bag's run directory (``<run_id>/`` with ``<run_id>.mcap`` and ``metadata.yaml``, as
+rosbag2 lays it out) or its MCAP file. Reads the MCAP file written by the sweep recorder (profile
+``ros2``, ``cdr`` messages of ``mlg_msgs``: BranchPoint with its full GearState, Fold,
+BranchSummary, GearParameters) with the MCAP libraries alone (``mcap`` and ``mcap_ros2.decoder``;
+no ROS graph, no rclpy, no rerun), groups the points into branches (family members: ``run_id/k``)
+and takes the gear from the recorded ``gear_toml`` (or the GearParameters message). A file cut
+short (a run that was killed: no summary, no footer, maybe a torn chunk) is read up to the last
+complete record, with a note.
 """
 
 from __future__ import annotations
@@ -16,6 +18,9 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from mlg_ros.bags.contents import scan_bag
+from mlg_ros.bags.layout import resolve_bag
 
 JOINTS = ("O", "A", "B", "C", "D", "E")
 FOLD_MAXIMUM, FOLD_MINIMUM = 1, 2  # mlg_msgs/Fold KIND_*
@@ -241,73 +246,56 @@ def _is(schema_name: str, typ: str) -> bool:
 
 
 def read_bag(path) -> Recording:
-    """Read a sweep recording in one pass, never seeking: every record in file order (the
-    ``mlg_run`` metadata at the start, then schemas, channels and chunked messages, decoded with
-    ``mcap_ros2.decoder``, then the summary and footer), with ``mcap.stream_reader.StreamReader``,
-    the reader under ``mcap.reader.NonSeekingReader``. No index or summary is needed, so a file
-    cut short is read up to its last complete record; the reason it ends is kept in ``problem``.
-    Raises only OSError (the file cannot be opened)."""
-    from mcap.exceptions import InvalidMagic
-    from mcap.records import Channel, Footer, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
+    """Read a sweep recording: ``path`` is the bag's run directory or its MCAP file
+    (:func:`mlg_ros.bags.layout.resolve_bag`). One pass, never seeking (:func:`scan_bag`):
+    the ``mlg_run`` metadata at the start, then schemas, channels and chunked messages, decoded
+    with ``mcap_ros2.decoder``, then the summary and footer. No index or summary is needed, so a
+    file cut short is read up to its last complete record; the reason it ends is kept in
+    ``problem``. ``Recording.path`` is the MCAP file. Raises only OSError (BagPathError: the path
+    names no bag; or the file cannot be opened)."""
+    from mcap.records import Message
     from mcap_ros2.decoder import DecoderFactory
 
-    path = os.fspath(path)
+    mcap_path = os.fspath(resolve_bag(path).mcap)
     factory = DecoderFactory()
-    schemas, channels, decoders = {}, {}, {}
-    topics: dict = {}
-    points, folds, summaries, params_msgs, metadata = [], [], [], [], {}
-    complete, problem, n_msg, n_bad = False, "", 0, 0
-    with open(path, "rb") as fh:
+    decoders = {}
+    points, folds, summaries, params_msgs = [], [], [], []
+    n_bad = [0]
+
+    def on_record(rec, seen):
+        if not isinstance(rec, Message):
+            return
+        ch = seen.channels.get(rec.channel_id)
+        sc = seen.schemas.get(ch.schema_id) if ch is not None else None
+        if sc is None:
+            n_bad[0] += 1
+            return
+        if not any(_is(sc.name, t) for t in ("BranchPoint", "Fold", "BranchSummary", "GearParameters")):
+            return
         try:
-            for rec in StreamReader(fh, skip_magic=False).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
-                elif isinstance(rec, Metadata):
-                    metadata[rec.name] = dict(rec.metadata)
-                elif isinstance(rec, Footer):
-                    complete = True
-                elif isinstance(rec, Message):
-                    ch = channels.get(rec.channel_id)
-                    sc = schemas.get(ch.schema_id) if ch is not None else None
-                    if sc is None:
-                        n_bad += 1
-                        continue
-                    n_msg += 1
-                    name, cnt = topics.get(ch.topic, (sc.name, 0))
-                    topics[ch.topic] = (name, cnt + 1)
-                    if not any(_is(sc.name, t) for t in ("BranchPoint", "Fold", "BranchSummary", "GearParameters")):
-                        continue
-                    try:
-                        if sc.id not in decoders:
-                            decoders[sc.id] = factory.decoder_for(ch.message_encoding, sc)
-                        dec = decoders[sc.id]
-                        msg = dec(rec.data)
-                    except Exception:  # noqa: BLE001 - one bad message must not hide the rest
-                        n_bad += 1
-                        continue
-                    if _is(sc.name, "BranchPoint"):
-                        points.append(msg)
-                    elif _is(sc.name, "Fold"):
-                        folds.append(msg)
-                    elif _is(sc.name, "BranchSummary"):
-                        summaries.append(_to_dict(msg))
-                    else:
-                        params_msgs.append(_to_dict(msg))
-        except Exception as exc:  # noqa: BLE001 - a cut file ends in McapError, struct.error, zstd errors, ...
-            size = os.fstat(fh.fileno()).st_size
-            why = f"{type(exc).__name__}{f': {exc}' if str(exc) else ''}"
-            if isinstance(exc, InvalidMagic):
-                problem = f"not an MCAP file ({exc})"
-            else:
-                problem = f"reading stopped {size - fh.tell()} bytes before the end of the {size}-byte file ({why})"
-    if not complete and not problem:
-        problem = "the file has no footer (the recording did not finish)"
-    if complete:
-        problem = ""
-    return _assemble(path, points, folds, summaries, params_msgs, metadata, topics, complete, problem, n_msg, n_bad)
+            if sc.id not in decoders:
+                decoders[sc.id] = factory.decoder_for(ch.message_encoding, sc)
+            msg = decoders[sc.id](rec.data)
+        except Exception:  # noqa: BLE001 - one bad message must not hide the rest
+            n_bad[0] += 1
+            return
+        if _is(sc.name, "BranchPoint"):
+            points.append(msg)
+        elif _is(sc.name, "Fold"):
+            folds.append(msg)
+        elif _is(sc.name, "BranchSummary"):
+            summaries.append(_to_dict(msg))
+        else:
+            params_msgs.append(_to_dict(msg))
+
+    seen = scan_bag(mcap_path, on_record)
+    metadata = {m.name: dict(m.metadata) for m in seen.metadata}  # the last record of each name
+    topics = {t.name: (t.type, t.message_count) for t in seen.topics() if t.type and t.message_count}
+    orphans = sum(n for cid, n in seen.counts.items()  # messages without channel or schema
+                  if cid not in seen.channels or seen.channels[cid].schema_id not in seen.schemas)  # fmt: skip
+    n_msg = seen.message_count - orphans
+    return _assemble(mcap_path, points, folds, summaries, params_msgs, metadata, topics, seen.complete,
+                     seen.problem, n_msg, n_bad[0])  # fmt: skip
 
 
 def _same(x, y) -> bool:

@@ -1,6 +1,7 @@
-"""Record ROS 2 messages to an MCAP file that rosbag2 and Foxglove read as a ROS 2 bag.
+"""Record ROS 2 messages to a bag that rosbag2, rosbags and Foxglove read: a run directory
+holding one MCAP file and ``metadata.yaml`` (:mod:`mlg_ros.bags.layout`, docs/bags.md).
 
-The file follows what rosbag2's MCAP storage plugin (Jazzy) writes:
+The MCAP file follows what rosbag2's MCAP storage plugin (Jazzy) writes:
 
 * header profile ``ros2``; one schema per message type, encoding ``ros2msg``, whose data is the
   full definition text: the type's .msg, then for each dependency (depth first, sorted, each
@@ -9,16 +10,18 @@ The file follows what rosbag2's MCAP storage plugin (Jazzy) writes:
 * channels with message encoding ``cdr`` and the metadata ``offered_qos_profiles`` (rosbag2's
   YAML list of QoS profiles) and ``topic_type_hash`` (RIHS01, from
   ``<prefix>/share/<pkg>/msg/<Type>.json``);
-* a metadata record ``rosbag2`` with key ``serialized_metadata``: the bag's metadata.yaml content
-  (version 9), written when the file is closed;
-* plus a metadata record ``mlg_run`` with the run's parameters, written when the file is opened.
+* metadata records written at open: ``rosbag2`` with ``ROS_DISTRO`` (as rosbag2 does),
+  ``mlg_run`` (the run's parameters) and ``rosbag2_custom_data`` (the custom data, so that a
+  recording cut short keeps it); at close ``rosbag2`` with ``serialized_metadata``, the bag
+  metadata (version 9), then the summary with its Statistics record and the footer.
 
-Messages are serialized with ``rclpy.serialization.serialize_message`` (CDR). Crash safety: the
-current chunk is closed and the file flushed at least every ``flush_period`` seconds (a thread
-does it while no message arrives) and whenever a chunk exceeds ``chunk_size`` bytes, so a process
-killed with SIGKILL leaves a file without footer from which ``mcap``'s streaming reader recovers
-every message written more than ``flush_period`` before the kill. :meth:`BagRecorder.close`
-(also on exceptions, as a context manager) writes the summary and footer: a complete, indexed file.
+Messages are serialized with ``rclpy.serialization.serialize_message`` (CDR). Crash safety: a
+thread closes the current chunk and hands the file to the OS every ``flush_period / 2`` seconds
+while messages are pending (and a chunk is closed whenever it exceeds ``chunk_size`` bytes), so a
+process killed with SIGKILL leaves a file without footer that holds every message written more
+than ``flush_period`` (0.5 s) before the kill; ``mlg bag recover`` (:mod:`mlg_ros.bags.recover`)
+rewrites it into a complete bag. :meth:`BagRecorder.close` (also on exceptions, as a context
+manager) writes the summary, the footer and ``metadata.yaml``.
 """
 
 from __future__ import annotations
@@ -35,13 +38,17 @@ from mcap.writer import CompressionType, Writer
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 
+from mlg_ros.bags.contents import compression_name
+from mlg_ros.bags.layout import (
+    CUSTOM_DATA_RECORD, ROS_DISTRO, ROSBAG2_RECORD, SERIALIZED_METADATA, TopicRecord, dump_yaml, rosbag2_metadata,
+    run_files, write_metadata,
+)  # fmt: skip
+
 PRIMITIVE_TYPES = frozenset(
     "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string wstring".split()
 )
 # rosbag2 writes a duration of 0 ("use the default", i.e. infinite) as the largest rmw duration.
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
-ROSBAG2_METADATA_VERSION = 9
-ROS_DISTRO = "jazzy"
 
 
 # --- message definitions ----------------------------------------------------------------------
@@ -160,56 +167,9 @@ def qos_dict(qos: QoSProfile) -> dict:
     }
 
 
-def to_yaml(data, indent: int = 0) -> str:
-    """Block-style YAML of dicts, lists, strings, numbers, booleans and None (strings quoted)."""
-    pad = " " * indent
-    if isinstance(data, dict):
-        if not data:
-            return pad + "{}\n"
-        out = ""
-        for key, value in data.items():
-            if isinstance(value, (dict, list)) and value:
-                out += f"{pad}{key}:\n" + to_yaml(value, indent + 2)
-            else:
-                out += f"{pad}{key}: {_scalar(value)}\n"
-        return out
-    if isinstance(data, list):
-        if not data:
-            return pad + "[]\n"
-        out = ""
-        for value in data:
-            if isinstance(value, (dict, list)) and value:
-                body = to_yaml(value, indent + 2)
-                out += f"{pad}- {body[indent + 2:]}"
-            else:
-                out += f"{pad}- {_scalar(value)}\n"
-        return out
-    return pad + _scalar(data) + "\n"
-
-
-def _scalar(value) -> str:
-    if value is None:
-        return "~"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, dict):
-        return "{}"
-    if isinstance(value, list):
-        return "[]"
-    text = str(value)
-    if _PLAIN.match(text) and text.lower() not in _YAML_WORDS:
-        return text
-    return json.dumps(text)  # a JSON string is a valid YAML double-quoted scalar
-
-
-_PLAIN = re.compile(r"^[A-Za-z_/][A-Za-z0-9_./-]*$")
-_YAML_WORDS = {"true", "false", "yes", "no", "on", "off", "null", "y", "n", "nan", "inf"}
-
-
 def qos_yaml(profiles: list[QoSProfile]) -> str:
-    return to_yaml([qos_dict(q) for q in profiles])
+    """The channel metadata ``offered_qos_profiles``: the profiles as a YAML list (PyYAML)."""
+    return dump_yaml([qos_dict(q) for q in profiles])
 
 
 # --- the recorder -----------------------------------------------------------------------------
@@ -231,10 +191,13 @@ class _Channel:
 
 
 class BagRecorder:
-    """One MCAP bag file. Thread-safe: ``write`` from any thread; a flusher thread runs inside.
+    """The bag of one run: the directory ``path`` (created; it must not exist) holding
+    ``<path name>.mcap`` (``mcap_path``) and, once closed, ``metadata.yaml``. Thread-safe:
+    ``write`` from any thread; a flusher thread runs inside.
 
     ``metadata``: the ``mlg_run`` record (str -> str). ``custom_data``: extra strings for the
-    rosbag2 metadata's ``custom_data``.
+    rosbag2 metadata's ``custom_data``. ``flush_period`` [s]: the longest a written message stays
+    in memory only (what a SIGKILL may lose).
     """
 
     def __init__(
@@ -253,32 +216,45 @@ class BagRecorder:
             raise ValueError(f"flush_period must be > 0 s, got {flush_period!r}")
         if not chunk_size > 0:
             raise ValueError(f"chunk_size must be > 0 bytes, got {chunk_size!r}")
-        self.path = Path(path)
+        files = run_files(path)
+        if files.directory.suffix == ".mcap":
+            raise ValueError(f"path: the bag is the run directory that holds the .mcap file (e.g. bags/<run_id>), "
+                             f"got {files.directory}")  # fmt: skip
+        types = {}  # type name -> (full definition, type hash): looked up before anything is created
+        for spec in topics:
+            tname = type_name_of(spec.msg_class)
+            if tname not in types:
+                types[tname] = (full_definition(tname), type_hash(tname))
+        self.path = files.directory
+        self.mcap_path = files.mcap
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path.mkdir()  # FileExistsError: never overwrite another run's bag
         self._lock = threading.Lock()
-        self._stream = open(self.path, "xb")  # never overwrite another run's bag
+        self._stream = open(self.mcap_path, "xb")
         self._writer = Writer(self._stream, chunk_size=chunk_size, compression=compression)
         self._channels: dict[str, _Channel] = {}
-        self._custom_data = dict(custom_data or {})
+        self._custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self._start_ns = None
         self._end_ns = None
         self._closed = False
         self._dirty = False
         self._compression = compression
         self._writer.start(profile="ros2", library=library)
+        self._writer.add_metadata(ROSBAG2_RECORD, {"ROS_DISTRO": ROS_DISTRO})
         self._writer.add_metadata("mlg_run", {str(k): str(v) for k, v in (metadata or {}).items()})
+        self._writer.add_metadata(CUSTOM_DATA_RECORD, self._custom_data)
         schemas = {}
         for spec in topics:
             tname = type_name_of(spec.msg_class)
+            definition, thash = types[tname]
             if tname not in schemas:
-                schemas[tname] = self._writer.register_schema(tname, "ros2msg", full_definition(tname).encode())
-            thash = type_hash(tname)
-            metadata = {"offered_qos_profiles": qos_yaml([spec.qos]), "topic_type_hash": thash}
-            cid = self._writer.register_channel(spec.name, "cdr", schemas[tname], metadata)
+                schemas[tname] = self._writer.register_schema(tname, "ros2msg", definition.encode())
+            channel_metadata = {"offered_qos_profiles": qos_yaml([spec.qos]), "topic_type_hash": thash}
+            cid = self._writer.register_channel(spec.name, "cdr", schemas[tname], channel_metadata)
             self._channels[spec.name] = _Channel(spec, tname, thash, cid)
         self._writer.flush()
         self._stop = threading.Event()
-        self._flusher = threading.Thread(target=self._flush_loop, args=(flush_period,), name="mlg-bag-flush",
+        self._flusher = threading.Thread(target=self._flush_loop, args=(flush_period / 2,), name="mlg-bag-flush",
                                          daemon=True)  # fmt: skip
         self._flusher.start()
 
@@ -306,8 +282,8 @@ class BagRecorder:
                 self._writer.flush()
                 self._dirty = False
 
-    def _flush_loop(self, period):
-        while not self._stop.wait(period):
+    def _flush_loop(self, tick):
+        while not self._stop.wait(tick):
             self.flush()
 
     @property
@@ -318,48 +294,14 @@ class BagRecorder:
     # -- closing ---------------------------------------------------------------------------
     def rosbag2_metadata(self) -> dict:
         """The bag metadata (rosbag2 metadata.yaml content, version 9) for the messages so far."""
-        start = self._start_ns or 0
-        duration = (self._end_ns - start) if self._end_ns is not None else 0
-        count = sum(ch.count for ch in self._channels.values())
-        compression = {CompressionType.ZSTD: "zstd", CompressionType.LZ4: "lz4"}.get(self._compression, "")
-        return {
-            "version": ROSBAG2_METADATA_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": int(duration)},
-            "starting_time": {"nanoseconds_since_epoch": int(start)},
-            "message_count": int(count),
-            "topics_with_message_count": [
-                {
-                    "topic_metadata": {
-                        "name": ch.spec.name,
-                        "type": ch.type_name,
-                        "serialization_format": "cdr",
-                        "offered_qos_profiles": [qos_dict(ch.spec.qos)],
-                        "type_description_hash": ch.type_hash,
-                    },
-                    "message_count": ch.count,
-                }
-                for ch in self._channels.values()
-            ],
-            # chunk compression is inside the MCAP file (as rosbag2's storage config does it);
-            # rosbag2's own compression modes (file, message) are not used
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self.path.name],
-            "files": [
-                {
-                    "path": self.path.name,
-                    "starting_time": {"nanoseconds_since_epoch": int(start)},
-                    "duration": {"nanoseconds": int(duration)},
-                    "message_count": int(count),
-                }
-            ],
-            "custom_data": dict(self._custom_data, mcap_chunk_compression=compression or "none"),
-            "ros_distro": ROS_DISTRO,
-        }
+        topics = [TopicRecord(ch.spec.name, ch.type_name, ch.type_hash, (qos_dict(ch.spec.qos),), ch.count)
+                  for ch in self._channels.values()]  # fmt: skip
+        return rosbag2_metadata(topics, self.mcap_path.name, self._start_ns, self._end_ns, self._custom_data,
+                                compression_name(self._compression))  # fmt: skip
 
     def close(self) -> None:
-        """Write the rosbag2 metadata, the summary and the footer. Idempotent."""
+        """Write the rosbag2 metadata record, the summary and the footer, then ``metadata.yaml``.
+        Idempotent."""
         self._stop.set()
         if self._flusher.is_alive() and threading.current_thread() is not self._flusher:
             self._flusher.join(timeout=5.0)
@@ -367,13 +309,15 @@ class BagRecorder:
             if self._closed:
                 return
             self._closed = True
+            metadata = self.rosbag2_metadata()
             try:
-                self._writer.add_metadata("rosbag2", {"serialized_metadata": to_yaml(self.rosbag2_metadata())})
+                self._writer.add_metadata(ROSBAG2_RECORD, {SERIALIZED_METADATA: dump_yaml(metadata)})
                 self._writer.finish()
             finally:
                 self._stream.flush()
                 os.fsync(self._stream.fileno())
                 self._stream.close()
+            write_metadata(self.path, metadata)
 
     @property
     def closed(self) -> bool:

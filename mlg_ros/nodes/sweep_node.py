@@ -14,16 +14,17 @@ computed, on topics relative to the node (``~/`` = ``/mlg_sweep/`` by default):
 ``~/summary``        mlg_msgs/msg/BranchSummary    one per branch (reliable, transient local, 100)
 ===================  ============================  =================================================
 
-Every run is recorded to ``<bag_directory>/<run_id>.mcap`` (run_id = UTC start time + kind, e.g.
-``20261214T071502.123456Z_branch``) by :class:`mlg_ros.bags.recorder.BagRecorder`: the three topics,
-an ``mlg_run`` metadata record with the goal and the parameters used (``gear_toml``: the resolved
-gear as a gear file), and rosbag2's metadata. Every BranchSummary carries its branch's gear as
+Every run is recorded to the bag ``<bag_directory>/<run_id>/`` (``<run_id>.mcap`` and rosbag2's
+``metadata.yaml``; run_id = UTC start time + kind, e.g. ``20261214T071502.123456Z_branch``) by
+:class:`mlg_ros.bags.recorder.BagRecorder` (docs/bags.md): the three topics, an ``mlg_run`` metadata
+record with the goal and the parameters used (``gear_toml``: the resolved gear as a gear file), and
+rosbag2's metadata. Every BranchSummary carries its branch's gear as
 ``gear_toml`` too (a family member's own gear; a fold curve's base gear).
 Goals may send a whole gear (``gear_toml``) or stays 2..N (``sidestays[]``): gears with up to
 8 sidestay assemblies (:data:`mlg_ros.nodes.compute.MAX_STAYS`), gear_toml up to 64 KiB.
 A run ended by cancellation, an exception, SIGINT or SIGTERM closes its file (valid, with
 footer); after SIGKILL the file lacks its footer but holds every point computed more than
-``recorder.flush_period`` (0.5 s) before the kill.
+``recorder.flush_period`` (0.5 s) before the kill, and ``mlg bag recover`` completes it.
 
 Parameters: ``gear.*`` (default gear, as for solver_node), ``bag_directory`` (default ``bags``,
 relative to the working directory), ``record`` (default true), ``recorder.flush_period`` [s],
@@ -93,7 +94,7 @@ class SweepConfig:
 
 SWEEP_PARAMETERS = gear_parameter_specs() + [
     ParameterSpec("bag_directory", "bags", "directory of the MCAP bags, one per run (relative: to the working dir)"),
-    ParameterSpec("record", True, "record every run to <bag_directory>/<run_id>.mcap"),
+    ParameterSpec("record", True, "record every run to the bag <bag_directory>/<run_id>/"),
     ParameterSpec("recorder.flush_period", 0.5, "longest time a recorded message stays in memory [s]", "> 0",
                   float_range=(0.01, 60.0)),  # fmt: skip
     ParameterSpec("recorder.chunk_size", 64 * 1024, "MCAP chunk size [bytes]", ">= 1024", int_range=(1024, 1 << 30)),
@@ -284,7 +285,7 @@ class SweepNode(Node):
         recorder = None
         try:
             if config.record:
-                path = Path(config.bag_directory) / f"{run_id}.mcap"
+                path = Path(config.bag_directory) / run_id  # the run directory: <run_id>.mcap, metadata.yaml
                 recorder = BagRecorder(
                     path, self.topics(), self._run_metadata(run_id, spec, goal_handle.request),
                     custom_data={"mlg_run_id": run_id, "mlg_kind": spec.kind.value},

@@ -27,6 +27,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from mlg_msgs.action import Sweep  # noqa: E402
 from mlg_msgs.msg import ActuatorGeometry, Fold  # noqa: E402
 from mlg_msgs.srv import SolveEquilibrium  # noqa: E402
+from mlg_ros.bags.layout import resolve_bag  # noqa: E402
 from mlg_ros.nodes import compute  # noqa: E402
 from mlg_ros.messages import convert  # noqa: E402
 from mlg_solver.analysis.equilibrium import unlock_no_work_angle  # noqa: E402
@@ -212,12 +213,13 @@ def test_branch_sweep_is_mlg_branch_streamed_and_recorded(capsys, inproc, live, 
     done = [fb.points_done for fb in feedback]
     assert done == sorted(done) and any(fb.phase == "continuation" for fb in feedback)
     # the bag: both readers decode the points the action returned; metadata names the parameters
-    assert result.bag_path.startswith(str(inproc.bags)) and result.bag_path.endswith("_branch.mcap")
-    for decoded in (mcap_ros2_messages(result.bag_path), rosbags_messages(result.bag_path)):
+    assert result.bag_path.startswith(str(inproc.bags)) and result.bag_path.endswith("_branch")  # the run directory
+    mcap = resolve_bag(result.bag_path).mcap
+    for decoded in (mcap_ros2_messages(mcap), rosbags_messages(result.bag_path)):
         bag_points = [m for t, m, _ in decoded if t == inproc.points_topic]
         assert len(bag_points) == len(pts) and all(same_point(a, b) for a, b in zip(bag_points, pts))
         assert len([m for t, m, _ in decoded if t == inproc.folds_topic]) == len(result.folds)
-    with open(result.bag_path, "rb") as f:
+    with open(mcap, "rb") as f:
         metadata = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
     run = metadata["mlg_run"]
     assert run["kind"] == "branch" and run["run_id"] == summary.run_id and run["gear.l1"] == "2.9"
@@ -272,10 +274,10 @@ def test_cancel_stops_the_sweep_and_leaves_a_valid_bag(inproc, live, sweep_clien
     assert response.status == GoalStatus.STATUS_CANCELED and not result.success
     # the live count may include late points of an earlier goal: the result has some, not all, of 60 branches
     assert "cancelled" in result.message and 1 <= len(result.points) < 60 * 100
-    with open(result.bag_path, "rb") as f:
+    with open(resolve_bag(result.bag_path).mcap, "rb") as f:
         reader = make_reader(f)
         assert reader.get_summary().statistics.message_count >= len(result.points)  # footer and index written
-    bag_points = [m for t, m, _ in mcap_ros2_messages(result.bag_path) if t == inproc.points_topic]
+    bag_points = [m for t, m, _ in mcap_ros2_messages(resolve_bag(result.bag_path).mcap) if t == inproc.points_topic]
     assert len(bag_points) == len(result.points) and all(same_point(a, b) for a, b in zip(bag_points, result.points))
 
 
@@ -298,7 +300,7 @@ def test_an_exception_in_a_run_aborts_it_and_closes_the_bag(inproc, sweep_client
     status, result, _ = run_goal(sweep_client, Sweep.Goal())
     assert status == GoalStatus.STATUS_ABORTED and not result.success
     assert result.message == "internal error (RuntimeError): boom" and len(result.points) == 12
-    with open(result.bag_path, "rb") as f:
+    with open(resolve_bag(result.bag_path).mcap, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == 12  # closed, with its footer
     monkeypatch.undo()
     status, result, _ = run_goal(sweep_client, Sweep.Goal(theta1_from=1.2, theta1_to=1.0))

@@ -31,6 +31,7 @@ from mcap.reader import make_reader  # noqa: E402
 from mlg_msgs.action import Sweep  # noqa: E402
 from mlg_msgs.msg import ActuatorGeometry  # noqa: E402
 from mlg_msgs.srv import SolveEquilibrium  # noqa: E402
+from mlg_ros.bags.layout import resolve_bag  # noqa: E402
 
 TIMEOUT = 30.0
 PROBE = Sweep.Goal(theta1_from=1.2, theta1_to=1.15)
@@ -112,8 +113,8 @@ def test_sweep_across_processes_is_mlg_branch_streamed_and_recorded(capsys, remo
     wait_for(lambda: len(received) >= n0 + len(result.points), TIMEOUT, "every point at the live subscriber")
     assert all(same_point(a, b) for a, b in zip(received[n0:], result.points, strict=True))
     assert feedback and max(fb.points_done for fb in feedback) <= len(result.points)
-    bag = remote.work / result.bag_path  # relative to the node's working directory: bags/<run_id>.mcap
-    assert result.bag_path.startswith("bags/") and bag.is_file()
+    bag = remote.work / result.bag_path  # relative to the node's working directory: the run directory bags/<run_id>
+    assert result.bag_path.startswith("bags/") and (bag / "metadata.yaml").is_file()
     bag_points = [m for t, m, _ in rosbags_messages(bag) if t == remote.points_topic]
     assert all(same_point(a, b) for a, b in zip(bag_points, result.points, strict=True))
 
@@ -129,7 +130,7 @@ def test_cancel_across_processes(remote):
     wait_future(handle.cancel_goal_async(), TIMEOUT, "the cancel response")
     response = wait_future(handle.get_result_async(), TIMEOUT, "the result after cancelling")
     assert response.status == GoalStatus.STATUS_CANCELED and "cancelled" in response.result.message
-    with open(remote.work / response.result.bag_path, "rb") as f:
+    with open(resolve_bag(remote.work / response.result.bag_path).mcap, "rb") as f:
         assert make_reader(f).get_summary().statistics.channel_message_counts  # closed, indexed
 
 

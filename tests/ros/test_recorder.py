@@ -69,8 +69,9 @@ def test_schema_text_is_rosbag2s_full_definition():
 
 
 def test_round_trip_with_two_independent_readers(tmp_path, branch_messages):
-    path = tmp_path / "run.mcap"
-    with BagRecorder(path, TOPICS, {"run_id": "run-1", "gear.l1": "2.9"}, custom_data={"k": "v"}) as rec:
+    bag = tmp_path / "run"
+    path = bag / "run.mcap"
+    with BagRecorder(bag, TOPICS, {"run_id": "run-1", "gear.l1": "2.9"}, custom_data={"k": "v"}) as rec:
         for k, (topic, msg) in enumerate(branch_messages):
             rec.write(topic, msg, 1_800_000_000_000_000_000 + k)
     written = {topic: [m for t, m in branch_messages if t == topic] for topic in (s.name for s in TOPICS)}
@@ -131,9 +132,9 @@ def test_round_trip_with_two_independent_readers(tmp_path, branch_messages):
 
 
 def test_periodic_flush_bounds_what_a_crash_loses(tmp_path, branch_messages):
-    path = tmp_path / "crash.mcap"
     points = [m for t, m in branch_messages if t == TOPICS[0].name]
-    rec = BagRecorder(path, TOPICS, {"run_id": "crash"}, flush_period=0.2, chunk_size=1 << 20)
+    rec = BagRecorder(tmp_path / "crash", TOPICS, {"run_id": "crash"}, flush_period=0.2, chunk_size=1 << 20)
+    path = rec.mcap_path
     try:
         t_write = time.monotonic()
         for msg in points[:5]:
@@ -144,7 +145,7 @@ def test_periodic_flush_bounds_what_a_crash_loses(tmp_path, branch_messages):
         assert time.monotonic() - t_write < 2.0
         messages, metadata, error = stream_recover(path.read_bytes())
         assert error is not None  # no footer: the stream ends inside the file
-        assert [m.name for m in metadata] == ["mlg_run"]
+        assert [m.name for m in metadata] == ["rosbag2", "mlg_run", "rosbag2_custom_data"]
         assert all(topic == TOPICS[0].name for topic, _ in messages)
         from rclpy.serialization import deserialize_message
 
@@ -157,19 +158,19 @@ def test_periodic_flush_bounds_what_a_crash_loses(tmp_path, branch_messages):
 
 
 def test_exception_inside_leaves_a_closed_valid_file(tmp_path, branch_messages):
-    path = tmp_path / "error.mcap"
     with pytest.raises(RuntimeError, match="boom"):
-        with BagRecorder(path, TOPICS, {"run_id": "err"}) as rec:
+        with BagRecorder(tmp_path / "error", TOPICS, {"run_id": "err"}) as rec:
             for topic, msg in branch_messages[:7]:
                 rec.write(topic, msg)
             raise RuntimeError("boom")
     assert rec.closed
+    path = rec.mcap_path
     with open(path, "rb") as f:
         reader = make_reader(f)
         assert reader.get_summary().statistics.message_count == 7
-        assert {m.name for m in reader.iter_metadata()} == {"mlg_run", "rosbag2"}
+        assert {m.name for m in reader.iter_metadata()} == {"mlg_run", "rosbag2", "rosbag2_custom_data"}
     with pytest.raises(ValueError, match="closed"):
         rec.write(TOPICS[0].name, branch_messages[0][1])
     with pytest.raises(FileExistsError):  # a run never overwrites another run's bag
-        BagRecorder(path, TOPICS, {})
+        BagRecorder(tmp_path / "error", TOPICS, {})
     assert math.isfinite(path.stat().st_size)

@@ -1,5 +1,6 @@
 """What a sweep node's bag looks like after SIGINT or SIGTERM (closed, valid) and SIGKILL (no footer, but
-every point computed more than a second before the kill is recoverable by mcap's stream reader).
+every point computed more than 0.5 s before the kill is recoverable by mcap's stream reader, and
+``mlg bag recover`` makes it a complete bag that rosbags opens).
 
 Each test starts its own sweep_node process (in its own namespace, run as ``ros2 run`` would) and
 a long family sweep, and interrupts it while the subscriber in this process watches the points.
@@ -21,7 +22,7 @@ pytest.importorskip("mlg_msgs")
 
 from _ros_helpers import (  # noqa: E402
     Clients, NodeProcess, Spinner, add_client_entities, ensure_matched, point_key, ros2_run_executable,
-    ros_subprocess_env, send_goal, stream_recover, wait_for,
+    rosbags_messages, ros_subprocess_env, send_goal, stream_recover, wait_for,
 )  # fmt: skip
 from mcap.reader import make_reader  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
@@ -60,7 +61,8 @@ def sweep_process(ros_context, ros_domain, ros_namespace, tmp_path, request):
 
 
 def _long_run_bag(work) -> object:
-    bags = sorted((work / "bags").glob("*_family_b.mcap"))
+    """The MCAP file of the long run's bag, bags/<run_id>/<run_id>.mcap."""
+    bags = sorted((work / "bags").glob("*_family_b/*_family_b.mcap"))
     assert len(bags) == 1, bags
     return bags[0]
 
@@ -98,7 +100,8 @@ def test_sigint_closes_the_bag(sweep_process, sig):
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
         bag_points = [deserialize_message(m.data, BranchPoint) for _, ch, m in reader.iter_messages()
                       if ch.topic == f"{sweep_process.ns}/mlg_sweep/branch_points"]  # fmt: skip
-    assert set(metadata) == {"mlg_run", "rosbag2"} and metadata["mlg_run"]["kind"] == "family_b"
+    assert set(metadata) == {"mlg_run", "rosbag2", "rosbag2_custom_data"} and metadata["mlg_run"]["kind"] == "family_b"
+    assert (bag.parent / "metadata.yaml").is_file()
     keys = [point_key(p) for p in bag_points]
     assert set(point_key(p) for p in live) <= set(keys)  # every point seen live is in the bag
     assert len(bag_points) < 241 * 100  # and the sweep did stop
@@ -119,18 +122,25 @@ def test_sigkill_leaves_a_recoverable_bag(sweep_process):
     sweep_process.proc.signal(signal.SIGKILL)
     assert sweep_process.proc.wait(timeout=TIMEOUT) == -signal.SIGKILL
     n_seen = len(received)
-    # every point that reached the subscriber more than 1 s before the kill was computed more
-    # than 1 s before it: all of them must be recoverable
-    due = {point_key(p) for p, t in zip(received[n0:n_seen], times[n0:n_seen]) if t < t_kill - 1.0}
+    # a point is written to the bag before it is published: every point that reached the subscriber
+    # more than 0.5 s (recorder.flush_period) before the kill must be recoverable
+    due = {point_key(p) for p, t in zip(received[n0:n_seen], times[n0:n_seen]) if t < t_kill - 0.5}
     assert len(due) >= 20
-    data = _long_run_bag(sweep_process.work).read_bytes()
+    bag = _long_run_bag(sweep_process.work)
+    data = bag.read_bytes()
     assert not data.endswith(b"\x89MCAP0\r\n") or len(data) < 16  # no footer magic: not closed
     messages, metadata, error = stream_recover(data)
     assert error is not None  # the stream ends in the middle of the file
-    assert [m.name for m in metadata] == ["mlg_run"]
+    assert [m.name for m in metadata] == ["rosbag2", "mlg_run", "rosbag2_custom_data"]
     recovered = {
         point_key(deserialize_message(raw, BranchPoint))
         for topic, raw in messages if topic == f"{sweep_process.ns}/mlg_sweep/branch_points"
     }  # fmt: skip
     missing = due - recovered
-    assert not missing, f"{len(missing)} of {len(due)} points computed > 1 s before SIGKILL are lost"
+    assert not missing, f"{len(missing)} of {len(due)} points computed > 0.5 s before SIGKILL are lost"
+    # `mlg bag recover` rewrites it into a complete bag with metadata.yaml, which rosbags opens
+    done = subprocess.run([str(Path(sys.prefix) / "bin" / "mlg"), "bag", "recover", str(bag.parent)],
+                          env=sweep_process.env, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 0 and "recovered" in done.stdout, (done.stdout, done.stderr)
+    bag_points = [m for t, m, _ in rosbags_messages(bag.parent) if t == f"{sweep_process.ns}/mlg_sweep/branch_points"]
+    assert {point_key(p) for p in bag_points} == recovered

@@ -37,7 +37,9 @@ def private_rerun_home(tmp_path_factory):
 def record_sweep(spec, path, chunk_size=4096, run_id="20261214T000000.000000Z_test"):
     """Run ``spec`` (mlg_ros.nodes.compute.SweepSpec) and record it as the sweep node does: the three
     topics, the run ids (``run_id`` or ``run_id/k`` for family members), an ``mlg_run`` metadata
-    record with the parameters; the bag is closed (summary and footer) at the end."""
+    record with the parameters; the bag is closed (summary and footer) at the end. ``path``: the
+    MCAP file to write (``d/x.mcap``: the bag is the run directory ``d/x/`` holding ``x.mcap``);
+    returns the MCAP file's path."""
     pytest.importorskip("rclpy")
     pytest.importorskip("mlg_msgs")
     from mlg_msgs.msg import BranchPoint, BranchSummary, Fold
@@ -56,7 +58,7 @@ def record_sweep(spec, path, chunk_size=4096, run_id="20261214T000000.000000Z_te
             "parameters_json": json.dumps(params)}  # fmt: skip
     multi = spec.kind in (compute.SweepKind.FAMILY_PSI_D, compute.SweepKind.FAMILY_B)
     clock = [1_765_700_000_000_000_000]
-    with BagRecorder(path, topics, meta, chunk_size=chunk_size) as rec:
+    with BagRecorder(Path(path).with_suffix(""), topics, meta, chunk_size=chunk_size) as rec:
 
         def emit(event):
             clock[0] += 1_000_000
@@ -70,7 +72,7 @@ def record_sweep(spec, path, chunk_size=4096, run_id="20261214T000000.000000Z_te
 
         outcome = compute.run_sweep(spec, emit)
     assert outcome.success, outcome.message
-    return Path(path)
+    return rec.mcap_path
 
 
 @pytest.fixture(scope="session")
