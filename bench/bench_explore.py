@@ -1,0 +1,98 @@
+"""Benchmark of `mlg explore` (a script, not a timed test).
+
+Runs, in this one command on this machine:
+  * the single-branch baseline: the default retraction branch (compute_branch, 89.5 -> 0 deg,
+    both folds located), best of 9;
+  * N designs (default 2,000) that vary hardpoints (a Latin hypercube over A_X, A_Y, B_s, E_s:
+    every design its own branch), serially in this process;
+  * the same designs on a Dask LocalCluster(n_workers=2, threads_per_worker=1) on 127.0.0.1, the
+    cluster's start-up (its worker processes import mlg_solver and load the compiled gear code)
+    included in the wall time and also shown alone;
+and prints the wall times, the speed-up (serial / cluster) as a ratio, the per-design cost beside
+the single-branch cost, and whether both runs wrote identical rows.
+
+Run: .venv/bin/python bench/bench_explore.py [--n 2000] [--chunk 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from mlg_solver.analysis.explore import DesignSpace, dask_results, explore, parse_vary, read_table  # noqa: E402
+from mlg_solver.analysis.retraction import compute_branch  # noqa: E402
+from mlg_solver.gears.params import GearParams  # noqa: E402
+
+RANGES = ("A_X=0.60:0.64", "A_Y=1.34:1.38", "B_s=1.62:1.66", "E_s=0.31:0.35")
+
+
+def same_rows(a, b) -> bool:
+    def key(v):
+        return "nan" if isinstance(v, float) and math.isnan(v) else v
+
+    return len(a) == len(b) and all({k: key(v) for k, v in x.items()} == {k: key(v) for k, v in y.items()}
+                                    for x, y in zip(a, b))  # fmt: skip
+
+
+def cluster_startup_s() -> float:
+    """Start a 2-worker LocalCluster, run one tiny task on each worker, close it."""
+    from distributed import Client, LocalCluster
+
+    t0 = time.perf_counter()
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:  # fmt: skip
+        client.run(lambda: compute_branch(GearParams(), math.radians(89.5), math.radians(89.0)))
+        return time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=2000, help="designs (default 2000)")
+    ap.add_argument("--chunk", type=int, default=8, help="branches per task (default 8)")
+    args = ap.parse_args()
+    base = GearParams()
+    load0 = os.getloadavg()[0]
+    compute_branch(base)  # warm-up: loads the compiled code in this process
+    t, c = [], []
+    for _ in range(9):
+        t0, c0 = time.perf_counter(), time.process_time()
+        compute_branch(base)
+        t.append(time.perf_counter() - t0)
+        c.append(time.process_time() - c0)
+    t_branch, t_branch_med, c_branch = min(t), statistics.median(t), statistics.median(c)
+
+    space = DesignSpace(tuple(parse_vary(r) for r in RANGES), "lhs", n=args.n, seed=1)
+    with tempfile.TemporaryDirectory() as tmp:
+        out_s, out_d = os.path.join(tmp, "serial.parquet"), os.path.join(tmp, "cluster.parquet")
+        c0 = time.process_time()
+        s = explore(base, space, [], out_s, chunk=args.chunk)
+        c_serial = time.process_time() - c0
+        d = explore(base, space, [], out_d, lambda *a: dask_results(*a, workers=2), chunk=args.chunk)
+        identical = same_rows(read_table(out_s), read_table(out_d))
+    t_start = cluster_startup_s()
+
+    print(f"designs: {args.n} (Latin hypercube over {', '.join(r.split('=')[0] for r in RANGES)}), "
+          f"{s.n_branches} branches, status {s.status_counts}; {args.chunk} branches per task")  # fmt: skip
+    print("| run | wall time | per design (wall) | per design (CPU) | ratio |")
+    print("|---|---|---|---|---|")
+    print(f"| single branch (compute_branch, default gear; best / median of 9) | {t_branch * 1e3:.1f} / "
+          f"{t_branch_med * 1e3:.1f} ms | - | {c_branch * 1e3:.1f} ms | 1 |")  # fmt: skip
+    print(f"| serial, this process | {s.elapsed_s:.2f} s | {s.elapsed_s / args.n * 1e3:.1f} ms | "
+          f"{c_serial / args.n * 1e3:.1f} ms | {c_serial / args.n / c_branch:.2f}x the single branch (CPU) |")  # fmt: skip
+    print(f"| LocalCluster(n_workers=2, threads_per_worker=1), start-up included | {d.elapsed_s:.2f} s | "
+          f"{d.elapsed_s / args.n * 1e3:.1f} ms | - | speed-up {s.elapsed_s / d.elapsed_s:.2f}x over serial (wall) |")  # fmt: skip
+    print(f"| its start-up alone (2 workers, compiled code loaded, closed) | {t_start:.2f} s | - | - | - |")
+    print(f"rows identical (serial vs cluster): {identical}; 1-min load average {load0:.2f} before, "
+          f"{os.getloadavg()[0]:.2f} after (2 cores; other processes share them)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
