@@ -10,6 +10,9 @@ generated exact derivatives (:class:`~mlg_solver.gears.model.GearModel`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 
 from mlg_solver.gears.layout import BRANCH, IDX, layout_for
@@ -17,11 +20,27 @@ from mlg_solver.gears.model import GearModel
 from mlg_solver.gears.params import PARAM_NAMES, GearParams, ParameterError
 
 
+@dataclass(frozen=True)
+class ParameterPath:
+    """A curve mu -> values of named numeric parameters, continued in mu as one parameter (e.g.
+    ``stay2.phi``, the cone angle that places a stay's hardpoint A: three coordinates move
+    together). ``value(mu)`` / ``slope(mu)`` give the parameters' values and their exact
+    derivative in mu (arrays in the order of ``targets``); ``gear_at(params, mu)`` the gear at mu;
+    ``scale`` the typical size of mu."""
+
+    name: str
+    targets: tuple[str, ...]
+    value: Callable[[float], np.ndarray]
+    slope: Callable[[float], np.ndarray]
+    gear_at: Callable[[GearParams, float], GearParams]
+    scale: float = 1.0
+
+
 class GearProblem:
     """R(u, lam[, mu]) = 0 of the gear, u = the branch-mode unknowns (see layout.BRANCH).
 
     ``parameter`` / ``second`` name what lam and mu are: a variable (``F_act``, ``F_unlock``) or a
-    numeric parameter. The other fixed variables (F_act or F_unlock, and the unlock force of every
+    numeric parameter; ``second`` may also be a :class:`ParameterPath`. The other fixed variables (F_act or F_unlock, and the unlock force of every
     further stay) take their values from ``fixed`` (default: each stay's unlock force, F_act = 0).
     """
 
@@ -34,6 +53,14 @@ class GearProblem:
         fixed_vars: tuple[str, ...] = BRANCH.fixed,
     ):
         self.layout = L = layout_for(params.n_stays)
+        self.path = second if isinstance(second, ParameterPath) else None
+        if self.path is not None:
+            unknown = [t for t in self.path.targets if t not in L.param_index]
+            if unknown:
+                raise ParameterError("second", f"path {self.path.name!r} moves unknown parameters {unknown}")
+            self._path_cols = np.array([L.param_index[t] for t in self.path.targets])
+            self._path_mu = None  # mu of the cached slope
+            second = None
         for name in (parameter, second):
             if name is not None and name not in L.index and name not in L.param_index:
                 raise ParameterError("parameter", f"unknown continuation parameter {name!r}")
@@ -43,7 +70,7 @@ class GearProblem:
             raise ParameterError("fixed_vars", f"need two variable names, got {fixed_vars!r}")
         self.params = params
         self.parameter = parameter
-        self.second = second
+        self.second = second  # a name, or None (also when mu is a path)
         self.model = GearModel(params)
         self.vec = self.model.pvec
         self.z0 = np.zeros(L.n_variables)
@@ -79,7 +106,16 @@ class GearProblem:
         for name, val in ((self.parameter, lam), (self.second, mu)):
             if name in self.layout.param_index:
                 vec[self.layout.param_index[name]] = val
+        if self.path is not None and mu is not None:
+            vec[self._path_cols] = self.path.value(float(mu))
         return vec
+
+    def _slope(self, mu):
+        """The path's d(parameters)/dmu at mu (cached for the last mu)."""
+        if self._path_mu != mu:
+            self._path_slope = np.asarray(self.path.slope(float(mu)), dtype=float)
+            self._path_mu = mu
+        return self._path_slope
 
     def index(self, name: str) -> int:
         """Position of a variable in u."""
@@ -104,20 +140,25 @@ class GearProblem:
         (zb, pb)[s_lam[0]][s_lam[1]] = lam
         if s_mu is not None and mu is not None:
             (zb, pb)[s_mu[0]][s_mu[1]] = mu
+        if self.path is not None and mu is not None:
+            pb[self._path_cols] = self.path.value(float(mu))
         cg.owner = token
         return cg
 
-    def _cols_of(self, jz, jp):
-        """(dR/dlam, dR/dmu or None) columns of (dR/dz, dR/dp), copied."""
+    def _cols_of(self, jz, jp, mu=None):
+        """(dR/dlam, dR/dmu or None) columns of (dR/dz, dR/dp), copied; along a path dR/dmu is
+        dR/dp of its parameters times their slope."""
         h_lam, h_mu = self._slots
         c_lam = (jz, jp)[h_lam[0]][:, h_lam[1]].copy()
+        if self.path is not None and mu is not None:
+            return c_lam, jp[:, self._path_cols] @ self._slope(mu)
         return c_lam, None if h_mu is None else (jz, jp)[h_mu[0]][:, h_mu[1]].copy()
 
     def first(self, u, lam, mu=None):
         """(R, dR/du, dR/dlam) at (u, lam), or (R, dR/du, dR/dlam, dR/dmu) at (u, lam, mu): one
         generated call, fresh arrays, no caching (the engine's evaluate-once protocol)."""
         r, jz, jp = self._load(u, lam, mu).jacobian_here()
-        c_lam, c_mu = self._cols_of(jz, jp)
+        c_lam, c_mu = self._cols_of(jz, jp, mu)
         if mu is None:
             return r.copy(), jz[:, self.cols], c_lam
         return r.copy(), jz[:, self.cols], c_lam, c_mu
@@ -129,7 +170,7 @@ class GearProblem:
         key = (u.tobytes(), float(lam), None if mu is None else float(mu))
         if key != self._key:
             r, jz, jp = self._load(u, lam, mu).jacobian_here()
-            self._val = (r.copy(), jz[:, self.cols]) + self._cols_of(jz, jp)
+            self._val = (r.copy(), jz[:, self.cols]) + self._cols_of(jz, jp, mu)
             self._key = key
         return self._val
 
@@ -159,6 +200,11 @@ class GearProblem:
                 wp[self.layout.param_index[name]] = val
         return wz, wp
 
+    def _path_direction(self, wp, mu, wmu):
+        if self.path is not None and wmu != 0:
+            wp[self._path_cols] += wmu * self._slope(mu)
+        return wp
+
     def jacobian_derivative(self, u, lam, *args):
         """d/deps J(u + eps w, lam + eps wlam[, mu + eps wmu]), exact. Call as (u, lam, w, wlam)
         or (u, lam, mu, w, wlam, wmu)."""
@@ -167,6 +213,7 @@ class GearProblem:
         else:
             mu, w, wlam, wmu = args
         wz, wp = self._direction(np.asarray(w, dtype=float), float(wlam), float(wmu))
+        wp = self._path_direction(wp, mu, float(wmu))
         hz, _ = self.model.second(self.z(u, lam, mu), wz, self.pvector(lam, mu), wp)
         return hz[:, self.cols]
 
@@ -185,7 +232,7 @@ class GearProblem:
         wb.fill(0.0)
         wb[self.cols] = v
         hz, hp = cg.second_here()
-        c_lam, c_mu = self._cols_of(hz, hp)
+        c_lam, c_mu = self._cols_of(hz, hp, mu)
         return (hz[:, self.cols], c_lam) if mu is None else (hz[:, self.cols], c_lam, c_mu)
 
     # -- scales for the engine -----------------------------------------------------------------
@@ -208,7 +255,7 @@ class GearProblem:
         return _scale_of(self.parameter, self.params)
 
     def mu_scale(self):
-        return _scale_of(self.second, self.params)
+        return self.path.scale if self.path is not None else _scale_of(self.second, self.params)
 
 
 def _scale_of(name, params):
@@ -229,4 +276,4 @@ def _scale_of(name, params):
 THETA1_U = int(np.nonzero(np.array(BRANCH.unknown_indices()) == IDX["theta1"])[0][0])
 L_ACT_U = int(np.nonzero(np.array(BRANCH.unknown_indices()) == IDX["L_act"])[0][0])
 
-__all__ = ["GearProblem", "THETA1_U", "L_ACT_U", "PARAM_NAMES"]
+__all__ = ["GearProblem", "ParameterPath", "THETA1_U", "L_ACT_U", "PARAM_NAMES"]

@@ -38,7 +38,7 @@ from mlg_solver.gears.kinematics import actuator_length, actuator_lever
 from mlg_solver.gears.layout import IDX
 from mlg_solver.analysis.metrics import DEFAULT_START, Metrics, metrics_from_curve, start_point_unlock_force, work
 from mlg_solver.gears.params import GearParams, ParameterError
-from mlg_solver.analysis.problem import GearProblem
+from mlg_solver.analysis.problem import GearProblem, ParameterPath
 from mlg_solver.gears.statics import statics
 
 
@@ -217,7 +217,10 @@ class Family:
     elapsed_s: float
 
 
-def member_params(params: GearParams, vary: str, value: float) -> GearParams:
+def member_params(params: GearParams, vary, value: float) -> GearParams:
+    """The gear with ``vary`` ("psi_d" [rad], "b" [m] or a ParameterPath) at ``value``."""
+    if isinstance(vary, ParameterPath):
+        return vary.gear_at(params, float(value))
     if vary == "psi_d":
         return params.with_actuator(psi_d=float(value))
     if vary == "b":
@@ -422,7 +425,7 @@ def family(params=None, vary="psi_d", values=(), theta_start=DEFAULT_START, thet
 # Fold curves in two parameters
 @dataclass
 class FoldCurve:
-    vary: str
+    vary: str  # "psi_d", "b" or a ParameterPath's name
     kind_start: str
     psi_d: np.ndarray  # [rad]
     b: np.ndarray  # [m]
@@ -433,6 +436,7 @@ class FoldCurve:
     end: dict  # where and why it stopped
     n_newton: int
     elapsed_s: float
+    mu: np.ndarray = field(default_factory=lambda: np.array([]))  # the varied value per point (SI)
 
 
 def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maximum", theta_start=DEFAULT_START,
@@ -440,15 +444,16 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
                    should_stop=None, on_point=None, samples=None, start_fold=None) -> FoldCurve:  # fmt: skip
     """Continue the locus of ``kind`` folds from parameter value ``start`` towards ``stop``.
 
-    ``vary`` = "psi_d" (values in rad) or "b" (m). The run starts at the first value, from
+    ``vary`` = "psi_d" (values in rad), "b" (m) or a :class:`ParameterPath` (its mu). The run starts at the first value, from
     ``start`` towards ``stop`` on a grid, where a fold of that kind exists, and ends at ``stop``,
     where the locus leaves the retraction range (Theta1 = theta_end or theta_start), or at a cusp
     when ``through_cusp`` is False. ``samples`` (from a family) and ``start_fold`` (a located
     GearFold at ``start``) skip the search for the first fold.
     """
     params = params or GearParams()
-    if vary not in ("psi_d", "b"):
-        raise ParameterError("vary", f"must be psi_d or b, got {vary!r}")
+    path = vary if isinstance(vary, ParameterPath) else None
+    if path is None and vary not in ("psi_d", "b"):
+        raise ParameterError("vary", f"must be psi_d, b or a ParameterPath, got {vary!r}")
     if kind not in ("maximum", "minimum"):
         raise ParameterError("kind", f"must be maximum or minimum, got {kind!r}")
     _check_range(theta_start, theta_end)
@@ -464,8 +469,14 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
     # first value with a fold of this kind, scanning from start towards stop (closed form), then
     # located on the full model
     found = (float(start), start_fold) if start_fold is not None else None
-    smp = samples if (samples is not None or found) else _samples(p_run, theta_start, theta_end, fu)
-    for v in np.linspace(start, stop, 60) if found is None else ():
+    for v in np.linspace(start, stop, 60) if found is None and path is not None else ():
+        cands = [f for f in compute_branch(member_params(p_run, path, float(v)), theta_start, theta_end, fu).folds
+                 if f.kind == kind and f.located]  # fmt: skip
+        if cands:
+            found = (float(v), cands[0])
+            break
+    smp = samples if (samples is not None or found or path) else _samples(p_run, theta_start, theta_end, fu)
+    for v in np.linspace(start, stop, 60) if found is None and path is None else ():
         m = _member(p_run, vary, float(v), smp, locate=False)
         dF = np.diff(m.actuator_force)
         sign = np.sign(dF[:-1]) * np.sign(dF[1:]) < 0
@@ -476,8 +487,9 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
                 found = (float(v), cands[0])
                 break
     mu_name = vary
+    vary_name = path.name if path is not None else vary
     if found is None:
-        return FoldCurve(vary, kind, np.array([]), np.array([]), np.array([]), np.array([]), [], [],
+        return FoldCurve(vary_name, kind, np.array([]), np.array([]), np.array([]), np.array([]), [], [],
                          {"reason": "no_fold", "message": f"no {kind} fold for {vary} between the limits"},
                          0, time.perf_counter() - t0)  # fmt: skip
     mu0, f0 = found
@@ -487,13 +499,13 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
     t_lo, t_hi = sorted((theta_start, theta_end))
     iu = pr2.index("theta1")
     opts = ContinuationOptions(
-        ds=0.01, ds_max=ds_max, u_scale=pr2.u_scale(), lam_scale=max(abs(mu0), 0.05),
+        ds=0.01, ds_max=ds_max, u_scale=pr2.u_scale(), lam_scale=path.scale if path else max(abs(mu0), 0.05),
         residual_scale=tuple(1.0 / pr2.w), state_bounds=((iu, t_lo, t_hi),),
         lam_min=lo, lam_max=hi, max_steps=max_steps,
     )  # fmt: skip
     direction = 1 if stop > start else -1
     n = pr2.n
-    psi, bb, th, F, kinds, cusps = [], [], [], [], [], []
+    psi, bb, th, F, kinds, cusps, mus = [], [], [], [], [], [], []
     end = {}
     n_newton = 0
     stream = fold_curve(pr2, pr2.state_of(f0.z), f0.actuator_force, f0.null_vector, mu0, opts, direction=direction,
@@ -504,6 +516,7 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
         if isinstance(item, BranchPoint):
             x = item.u
             mu = float(item.lam)
+            mus.append(mu)
             psi.append(mu if vary == "psi_d" else act0.psi_d)
             bb.append(mu if vary == "b" else act0.b)
             th.append(float(x[iu]))
@@ -515,7 +528,7 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
         elif isinstance(item, CuspPoint):
             cusps.append({
                 "psi_d_deg": math.degrees(item.mu if vary == "psi_d" else act0.psi_d),
-                "b": item.mu if vary == "b" else act0.b,
+                "b": item.mu if vary == "b" else act0.b, "mu": float(item.mu),
                 "theta1_deg": math.degrees(float(item.u[iu])), "actuator_force": float(item.lam),
                 "located": bool(item.located), "kind_before": item.kind_before, "kind_after": item.kind_after,
             })  # fmt: skip
@@ -533,8 +546,8 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
                 "psi_d_deg": math.degrees(psi[-1]) if psi else None, "b": bb[-1] if bb else None,
                 "theta1_deg": math.degrees(th[-1]) if th else None, "actuator_force": F[-1] if F else None,
             }  # fmt: skip
-    return FoldCurve(vary, kind, np.array(psi), np.array(bb), np.array(th), np.array(F), kinds, cusps, end,
-                     n_newton, time.perf_counter() - t0)  # fmt: skip
+    return FoldCurve(vary_name, kind, np.array(psi), np.array(bb), np.array(th), np.array(F), kinds, cusps, end,
+                     n_newton, time.perf_counter() - t0, np.array(mus))  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------

@@ -15,8 +15,12 @@ along the retraction [0, 89.5] deg, and over phi:
   (``stay2.sidestay``: |AB| beyond L2 + L3; ``stay2.lockstay``: |CE| beyond L4 + L5) that fails;
 * the angles phi where a lock link's axial force changes sign somewhere along the retraction
   (its minimum or its maximum over the retraction crosses zero), by bisection to 1e-6 deg;
-* the fold locus in (phi, F_act): the interior maxima and minima of F_act(Theta1) at each phi of a
-  dense set (closed-form scans, folds refined by golden section, as in ``metrics.scan``).
+* the fold locus in (phi, F_act): the interior maxima and minima of F_act(Theta1), continued in
+  phi as fold curves of the full model (:func:`mlg_solver.analysis.retraction.fold_curve_run`
+  along :func:`phi_path`, the exact derivative dA/dphi of the cone), through cusps, where a
+  maximum and a minimum meet and the pair of folds appears or disappears (located by the
+  engine's test function). Every fold of the representative angles seeds a curve unless a curve
+  already passes through it.
 
 Lock-link axial force, sign convention (tension positive). ``F4_5`` is the force on link 4 (D->C)
 exerted by link 5 (D->E) at the lockstay knee D, in the stay's local (y, z) plane. With the unit
@@ -41,6 +45,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mlg_solver.analysis.metrics import DEFAULT_START, Metrics, scan, start_point_unlock_force
+from mlg_solver.analysis.problem import ParameterPath
+from mlg_solver.analysis.retraction import compute_branch, fold_curve_run
 from mlg_solver.gears.layout import layout_for
 from mlg_solver.gears.params import GearParams, hardpoint_A_rule, param_vector
 from mlg_solver.gears.statics import statics
@@ -78,6 +84,40 @@ class FoldLocusPoint:
     kind: str  # "maximum" | "minimum"
     theta1: float  # [rad]
     actuator_force: float  # [N]
+
+
+@dataclass(frozen=True)
+class LocusCusp:
+    """A cusp of the fold locus: a maximum and a minimum of F_act(Theta1) meet at this phi."""
+
+    phi: float  # [rad]
+    theta1: float  # [rad]
+    actuator_force: float  # [N]
+    kind_before: str  # the fold kind before the cusp, in the direction the curve was traced
+    kind_after: str
+
+
+@dataclass(frozen=True)
+class FoldLocusCurve:
+    """One connected piece of the fold locus, continued in phi (points in the order traced)."""
+
+    phi: np.ndarray  # [rad]
+    theta1: np.ndarray  # [rad]
+    actuator_force: np.ndarray  # [N]
+    kind: tuple  # per point: "maximum" | "minimum"
+    cusps: tuple  # LocusCusp
+    ends: tuple  # (reason, reason): why each end stopped
+
+    def passes_through(self, phi: float, theta1: float, kind: str, tol: float = 1e-2) -> bool:
+        """Whether the curve has a point of this kind at (phi, theta1), within ``tol`` [rad] of
+        Theta1 interpolated between its neighbours in phi."""
+        p, t = self.phi, self.theta1
+        for i in np.nonzero((p[:-1] - phi) * (p[1:] - phi) <= 0.0)[0]:
+            w = 0.0 if p[i + 1] == p[i] else (phi - p[i]) / (p[i + 1] - p[i])
+            j = i if w < 0.5 else i + 1
+            if self.kind[j] == kind and abs(t[i] + w * (t[i + 1] - t[i]) - theta1) < tol:
+                return True
+        return False
 
 
 @dataclass(frozen=True)
@@ -120,9 +160,11 @@ class StayStudy:
     boundaries: tuple  # AssemblyBoundary
     rows: tuple  # StayPhiRow at the representative angles (ascending phi)
     sign_changes: tuple  # AxialSignChange
-    fold_locus: tuple  # FoldLocusPoint over the dense set of phi
+    fold_locus: tuple  # FoldLocusPoint: the points of fold_curves
     n_dense: int = 0
     notes: tuple = field(default=())
+    fold_curves: tuple = ()  # FoldLocusCurve, continued in phi
+    cusps: tuple = ()  # LocusCusp of every curve
 
     def row_at(self, phi: float) -> StayPhiRow:
         return min(self.rows, key=lambda r: abs(r.phi - phi))
@@ -153,6 +195,23 @@ def cone_angle(params: GearParams, stay: int) -> float:
 
 def gear_at(params: GearParams, stay: int, phi: float) -> GearParams:
     return params.with_stay(stay - 1, A=stay_A(params, stay, phi))
+
+
+def phi_path(params: GearParams, stay: int) -> ParameterPath:
+    """The cone angle of stay ``stay``'s A as one continuation parameter ``stay<k>.phi`` [rad]:
+    A(phi) = stay_A(phi) = c + cos(phi) e1 + sin(phi) e2 on the cone's circle (c the centre,
+    e1 = A(0) - c, e2 = A(pi/2) - c), so dA/dphi = -sin(phi) e1 + cos(phi) e2 exactly."""
+    lay = layout_for(params.n_stays)
+    pre = lay.stay_prefix(stay - 1)
+    a0, a90, a180 = (np.array(stay_A(params, stay, a)) for a in (0.0, math.pi / 2, math.pi))
+    centre = 0.5 * (a0 + a180)
+    e1, e2 = a0 - centre, a90 - centre
+    return ParameterPath(
+        name=f"stay{stay}.phi", targets=tuple(f"{pre}A_{c}" for c in "XYZ"),
+        value=lambda phi: np.array(stay_A(params, stay, phi)),
+        slope=lambda phi: -math.sin(phi) * e1 + math.cos(phi) * e2,
+        gear_at=lambda p, phi: gear_at(p, stay, phi), scale=1.0,
+    )  # fmt: skip
 
 
 def _vec_at(params: GearParams, stay: int, phis) -> list:
@@ -337,15 +396,56 @@ def run_stay_study(params: GearParams, stay: int = 2, phi_range=None, n_phi: int
                 changes.append(AxialSignChange(p0, link, extreme, _axial_extreme(params, stay, p0, theta, fu, link, extreme)[1]))
     changes.sort(key=lambda c: c.phi)
 
-    # folds over the dense set; full rows at the representative and sign-change angles
-    locus = []
-    for p in dense:
-        _, _, _, extrema, _ = _scan_fu(params, stay, float(p), fu, theta_start, theta_end)
-        locus.extend(FoldLocusPoint(float(p), kind, t, f) for kind, t, f in extrema)
+    # full rows at the representative and sign-change angles; their folds seed the fold locus
     reps = sorted(set(np.linspace(lo + inset, hi - inset, n_phi).tolist()) | {c.phi for c in changes} | {phi_now})
     rows = tuple(_row(params, stay, p, theta, fu, theta_start, theta_end) for p in reps if lo <= p <= hi)
+    curves = fold_locus_curves(params, stay, fu, (lo + inset, hi - inset), [f for r in rows for f in r.folds],
+                               theta_start, theta_end)  # fmt: skip
+    locus = tuple(FoldLocusPoint(float(p), k, float(t), float(f))
+                  for c in curves for p, t, f, k in zip(c.phi, c.theta1, c.actuator_force, c.kind))  # fmt: skip
     return StayStudy(stay, unlock, fu, phi_now, (lo, hi), (theta_start, theta_end), bounds, rows, tuple(changes),
-                     tuple(locus), n_dense)  # fmt: skip
+                     locus, n_dense, fold_curves=tuple(curves), cusps=tuple(c for cv in curves for c in cv.cusps))  # fmt: skip
+
+
+def fold_locus_curves(params, stay, fu, phi_range, seeds, theta_start=DEFAULT_START, theta_end=0.0) -> list:
+    """The fold locus in (phi, Theta1, F_act) through the ``seeds`` (FoldLocusPoint): from each seed
+    no curve passes through yet, its fold located on the full model at the seed's phi is continued
+    in phi both ways to the ends of ``phi_range`` (or where it leaves the retraction range),
+    through cusps."""
+    path = phi_path(params, stay)
+    p_fu = params.with_stay(0, unlock_force=fu)
+    lo, hi = phi_range
+    curves = []
+    for seed in sorted(seeds, key=lambda f: (f.phi, f.theta1)):
+        if any(c.passes_through(seed.phi, seed.theta1, seed.kind) for c in curves):
+            continue
+        folds = [f for f in compute_branch(path.gear_at(p_fu, seed.phi), theta_start, theta_end).folds
+                 if f.located and f.kind == seed.kind]  # fmt: skip
+        if not folds:
+            continue
+        start = min(folds, key=lambda f: abs(f.theta1 - seed.theta1))
+        halves = [fold_curve_run(p_fu, path, seed.phi, end, seed.kind, theta_start, theta_end, start_fold=start)
+                  if end != seed.phi else None for end in (lo, hi)]  # fmt: skip
+        curves.append(_joined(*halves))
+    return curves
+
+
+def _joined(down, up) -> FoldLocusCurve:
+    """One curve from its two halves traced from the same start (``down`` reversed, then ``up``
+    without its repeated first point; a half is None where the start is an end of the range)."""
+    def cusp(c, flip):
+        before, after = (c["kind_after"], c["kind_before"]) if flip else (c["kind_before"], c["kind_after"])
+        return LocusCusp(c["mu"], math.radians(c["theta1_deg"]), c["actuator_force"], before, after)
+
+    parts = [(down, slice(None, None, -1), True), (up, slice(1 if down is not None else 0, None), False)]
+    parts = [(h, sl, flip) for h, sl, flip in parts if h is not None]
+    return FoldLocusCurve(
+        np.concatenate([h.mu[sl] for h, sl, _ in parts]), np.concatenate([h.theta1[sl] for h, sl, _ in parts]),
+        np.concatenate([h.actuator_force[sl] for h, sl, _ in parts]),
+        tuple(k for h, sl, _ in parts for k in h.kind[sl]),
+        tuple(cusp(c, flip) for h, _, flip in parts for c in (h.cusps[::-1] if flip else h.cusps)),
+        tuple("" if h is None else h.end.get("reason", "") for h in (down, up)),
+    )  # fmt: skip
 
 
 def _scan_fu(params, stay, phi, fu, theta_start, theta_end):
@@ -393,6 +493,16 @@ def study_dict(res: StayStudy) -> dict:
             {"phi_deg": deg(f.phi), "kind": f.kind, "theta1_deg": deg(f.theta1), "actuator_force": f.actuator_force}
             for f in res.fold_locus
         ],
+        "fold_curves": [
+            {"n_points": len(c.phi), "phi_deg_range": [deg(float(c.phi.min())), deg(float(c.phi.max()))],
+             "ends": list(c.ends), "kinds": sorted(set(c.kind))}
+            for c in res.fold_curves
+        ],
+        "cusps": [
+            {"phi_deg": deg(c.phi), "theta1_deg": deg(c.theta1), "actuator_force": c.actuator_force,
+             "kind_before": c.kind_before, "kind_after": c.kind_after}
+            for c in res.cusps
+        ],
     }  # fmt: skip
 
 
@@ -417,5 +527,8 @@ def study_text(res: StayStudy) -> str:
         out.append(f"{deg(r.phi):9.4f} {m.peak_force / 1e3:9.2f} {str(m.peak_kind):>15} {deg(m.peak_theta1):7.2f} "
                    f"{100 * m.efficiency:6.1f} {m.stroke:8.4f} {a4.min / 1e3:10.2f} {a4.max / 1e3:10.2f} "
                    f"{a5.min / 1e3:10.2f} {a5.max / 1e3:10.2f}")  # fmt: skip
-    out.append(f"fold locus: {len(res.fold_locus)} interior extrema over {res.n_dense} angles phi")
+    out.append(f"fold locus: {len(res.fold_curves)} curves continued in phi, {len(res.fold_locus)} points")
+    for c in res.cusps:
+        out.append(f"  cusp at phi = {deg(c.phi):.6f} deg: a maximum and a minimum of F_act meet at Theta1 = "
+                   f"{deg(c.theta1):.3f} deg, F_act = {c.actuator_force / 1e3:.2f} kN")  # fmt: skip
     return "\n".join(out)

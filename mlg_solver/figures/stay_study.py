@@ -137,13 +137,22 @@ def fig_dual_stay_study(out, res, gear_label="") -> FigureFile:
     ax_n.set_ylabel("axial force over the retraction [N] (tension > 0)")
     ax_n.set_title("(c) lock-link axial force: max (solid) and min (dashed) over the retraction", fontsize=10)
 
-    # (d) fold locus
-    fl = [(deg(f.phi), f.actuator_force / 1e3, f.kind) for f in res.fold_locus]
-    for kind, col, mk in (("maximum", C_MAX, "^"), ("minimum", C_MIN, "v")):
-        pts = np.array([(p, f) for p, f, k in fl if k == kind]).reshape(-1, 2)
-        ax_f.plot(pts[:, 0], pts[:, 1], mk, color=col, ms=4, zorder=3, label=f"interior {kind} of F_act(Theta1)")
+    # (d) fold locus: the continued curves, coloured by the kind of each piece, cusps starred
+    labelled = set()
+    for c in res.fold_curves:
+        x, y = np.degrees(c.phi), c.actuator_force / 1e3
+        kinds = np.array(c.kind)
+        for kind, col in (("maximum", C_MAX), ("minimum", C_MIN)):
+            yk = np.where(kinds == kind, y, np.nan)  # pieces of this kind (a cusp joins two kinds)
+            ax_f.plot(x, yk, "-", color=col, lw=2, zorder=3,
+                      label=None if kind in labelled else f"interior {kind} of F_act(Theta1)")  # fmt: skip
+            labelled.add(kind)
+    for c in res.cusps:
+        ax_f.plot([deg(c.phi)], [c.actuator_force / 1e3], "*", color="black", ms=11, zorder=5,
+                  label=None if "cusp" in labelled else "cusp: a maximum and a minimum meet")  # fmt: skip
+        labelled.add("cusp")
     ax_f.set_ylabel("F_act at a fold [kN]")
-    ax_f.set_title(f"(d) fold locus in (phi, F_act), {res.n_dense} angles phi", fontsize=10)
+    ax_f.set_title("(d) fold locus in (phi, F_act), continued in phi", fontsize=10)
 
     # legends: what the grey and the sign marks mean
     side = {"lower": "<", "upper": ">"}

@@ -127,18 +127,42 @@ def test_peak_force_equals_metrics_scan(gear, study):
     assert r.metrics.stroke == pytest.approx(met.stroke, rel=1e-12)
 
 
-def test_fold_locus_agrees_with_continuation(gear, study):
-    phis = sorted({f.phi for f in study.fold_locus})
-    for phi in (phis[3], phis[len(phis) // 2]):
-        scanned = [f for f in study.fold_locus if f.phi == phi]
-        br = compute_branch(ss.gear_at(gear, 2, phi))
-        cont = [f for f in br.folds if f.located]
-        assert len(cont) == len(scanned) > 0
-        for f in scanned:
-            m = min(cont, key=lambda c: abs(c.theta1 - f.theta1))
-            assert m.kind == f.kind
-            assert m.theta1 == pytest.approx(f.theta1, abs=1e-6)
-            assert m.actuator_force == pytest.approx(f.actuator_force, rel=1e-8)
+def test_fold_locus_points_are_extrema_of_a_dense_scan(gear, study):
+    """Points of the continued fold curves against the extrema that metrics.scan finds at their
+    phi (closed-form statics on a dense Theta1 grid, extrema refined by golden section)."""
+    assert study.fold_curves
+    for c in study.fold_curves:
+        for i in (1, len(c.phi) // 2, len(c.phi) - 2):
+            _, _, _, extrema, _ = scan(ss.gear_at(gear, 2, float(c.phi[i])), n=2001)
+            kind, t, f = min(extrema, key=lambda e: abs(e[1] - c.theta1[i]))
+            assert kind == c.kind[i]
+            assert t == pytest.approx(c.theta1[i], abs=1e-6)
+            assert f == pytest.approx(c.actuator_force[i], rel=1e-8)
+
+
+def test_fold_locus_counts_and_cusps_match_dense_scans(gear, study):
+    """At angles between the cusps the number of extrema a dense scan finds equals the number of
+    curves crossing that phi; across a cusp it changes by two (a maximum and a minimum)."""
+    lo, hi = study.phi_range
+    for phi in np.linspace(lo + 0.02 * (hi - lo), hi - 0.02 * (hi - lo), 7):
+        if any(abs(phi - c.phi) < 1e-3 for c in study.cusps):
+            continue
+        _, _, _, extrema, _ = scan(ss.gear_at(gear, 2, float(phi)), n=2001)
+        crossings = sum(int(np.sum((c.phi[:-1] - phi) * (c.phi[1:] - phi) <= 0)) for c in study.fold_curves)
+        assert crossings == len(extrema)
+    for cusp in study.cusps:
+        below, above = (len(scan(ss.gear_at(gear, 2, cusp.phi + d), n=4001)[3]) for d in (-DEG(0.3), DEG(0.3)))
+        assert abs(below - above) == 2
+        assert {cusp.kind_before, cusp.kind_after} == {"maximum", "minimum"}
+
+
+def test_phi_path_slope_is_the_derivative_of_the_cone(gear):
+    path = ss.phi_path(gear, 2)
+    for phi in (DEG(104.5), DEG(115.0), DEG(160.0)):
+        h = 1e-6
+        fd = (path.value(phi + h) - path.value(phi - h)) / (2 * h)
+        assert np.allclose(path.slope(phi), fd, rtol=0, atol=1e-8)
+        assert np.allclose(path.gear_at(gear, phi).stays[1].A, ss.stay_A(gear, 2, phi), atol=0)
 
 
 def test_cli_vary_stay_json():
@@ -157,3 +181,22 @@ def test_cli_vary_stay_json():
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert bad.returncode == 2
+def test_gear_problem_along_the_phi_path_has_exact_mu_derivatives(gear):
+    """dR/dphi and d(J v)/dphi of GearProblem(second=phi_path) against central differences in phi."""
+    from mlg_solver.analysis.problem import GearProblem
+
+    path = ss.phi_path(gear, 2)
+    phi = DEG(120.0)
+    g = path.gear_at(gear, phi)
+    eq = solve(g, DEG(40.0))
+    pr = GearProblem(g, second=path)
+    u, lam = pr.state_of(eq.z), eq.actuator_force
+    v = np.random.default_rng(3).standard_normal(pr.n)
+    r, jac, _rl, r_mu = pr.first(u, lam, phi)
+    _b, _c_lam, c_mu = pr.jv_derivatives(u, lam, phi, v)
+    h = 1e-6
+    rp, jp, _, _ = pr.first(u, lam, phi + h)
+    rm, jm, _, _ = pr.first(u, lam, phi - h)
+    scale = np.abs(r_mu).max()
+    assert np.allclose(r_mu, (rp - rm) / (2 * h), rtol=0, atol=1e-6 * scale)
+    assert np.allclose(c_mu, (jp @ v - jm @ v) / (2 * h), rtol=0, atol=1e-6 * np.abs(c_mu).max())
