@@ -486,7 +486,8 @@ def explore(base: GearParams, space: DesignSpace, cases, out: str, results: Call
     """Compute every (design, case) row missing from ``out`` and write the whole table there.
 
     ``results(base, names, chunks, opts)`` is a runner (default :func:`serial_results`);
-    ``on_rows(n)`` is called with the number of rows of each finished chunk (progress). The table
+    ``on_rows(n, todo)`` is called with n = 0 before the first chunk and then with the number of
+    rows of each finished chunk, ``todo`` the rows this run computes (progress). The table
     is rewritten at most every ``flush_every_s`` seconds while running, and at the end (also when
     interrupted), so an interrupted run resumes where it stopped.
     """
@@ -518,12 +519,14 @@ def explore(base: GearParams, space: DesignSpace, cases, out: str, results: Call
     n_new = 0
     run = results or serial_results
     last = time.perf_counter()
+    if on_rows is not None:
+        on_rows(0, todo)
     try:
         for recs in run(base, names, chunks(groups, chunk), opts):
             records.extend(recs)
             n_new += len(recs)
             if on_rows is not None:
-                on_rows(len(recs))
+                on_rows(len(recs), todo)
             if time.perf_counter() - last > flush_every_s:
                 write_table(out, records, cols)
                 last = time.perf_counter()

@@ -55,7 +55,7 @@ def cmd_explore(args) -> int:
         bar = _progress(args)
         try:
             summary = explore(base, space, cases, args.out, runner, opts, chunk=args.chunk,
-                              on_rows=bar.update if bar else None)  # fmt: skip
+                              on_rows=None if bar is None else functools.partial(_advance, bar))  # fmt: skip
         finally:
             if bar is not None:
                 bar.close()
@@ -75,13 +75,18 @@ def cmd_explore(args) -> int:
     return EXIT_OK if summary.status_counts.get("ok", 0) else EXIT_FAIL
 
 
+def _advance(bar, n, todo):
+    bar.total = todo
+    bar.update(n)
+
+
 def _progress(args):
-    """A tqdm bar on stderr when it is a terminal and not --quiet, else None."""
+    """A tqdm bar on stderr when it is a terminal and not --quiet (shown once a run takes 0.5 s), else None."""
     if args.quiet or not sys.stderr.isatty():
         return None
     from tqdm import tqdm
 
-    return tqdm(unit="row", file=sys.stderr, desc="mlg explore", dynamic_ncols=True)
+    return tqdm(unit="row", file=sys.stderr, desc="mlg explore", dynamic_ncols=True, delay=0.5)  # runs > 0.5 s
 
 
 def register(sub):

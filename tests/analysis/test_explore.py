@@ -113,7 +113,10 @@ def test_moment_case_changes_the_work_by_moment_times_angle(tmp_path):
     space = DesignSpace((parse_vary("b=0.28:0.3:2"),))
     out = str(tmp_path / "m.csv")
     M = 2.0e4
-    explore(BASE, space, [LoadCase(), parse_case(f"m:moment={M}"), parse_case("u:flow_speed=60,flow_angle_deg=10")], out)
+    calls = []
+    explore(BASE, space, [LoadCase(), parse_case(f"m:moment={M}"), parse_case("u:flow_speed=60,flow_angle_deg=10")],
+            out, chunk=1, on_rows=lambda n, todo: calls.append((n, todo)))  # fmt: skip
+    assert calls == [(0, 6), (2, 6), (2, 6), (2, 6)]  # progress: the start, then each branch group (one per case)
     by = {(r["design"], r["case"]): r for r in read_table(out)}
     for d in range(2):
         assert by[(d, "m")]["work"] == pytest.approx(by[(d, "base")]["work"] - M * DEFAULT_START, rel=1e-9)
