@@ -5,8 +5,9 @@ parameters) and, where the alternative supports it, of the two-stay gear (73 x 7
 it measures from Python the median time of one call that returns fresh numpy arrays
 ``r, dR/dz, dR/dp`` (and of the residual alone) for:
 
-  (a) the retired hand-written model (bench/baseline_hand: residual, hand-derived jacobian,
-      complex-step dparams; one stay only);
+  (a) the retired hand-written model (mlg_solver/gears/{params,kinematics,layout,model,statics}.py
+      at commit cc598a7, unpacked from git into a temporary package: residual, hand-derived
+      jacobian, complex-step dparams; one stay only);
   (b) CasADi's Function on its virtual machine (CompiledGear(backend="casadi")), with DM in/out
       and with the numpy conversion a caller needs;
   (c) CasADi-generated C through ctypes (CompiledGear(backend="c")): the reference;
@@ -36,9 +37,11 @@ installed (pip install jax)". See bench/README_derivatives.md:
 from __future__ import annotations
 
 import argparse
+import atexit
 import math
 import os
 import platform
+import shutil
 import statistics
 import sys
 import tempfile
@@ -51,7 +54,33 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
-sys.path.insert(0, HERE)
+
+HAND_REV = "cc598a7"  # the last commit with the hand-written model
+HAND_MODULES = ("params", "kinematics", "layout", "model", "statics")
+
+
+def unpack_hand_baseline(directory: str, rev: str = HAND_REV) -> None:
+    """The retired hand-written model as package ``baseline_hand`` in ``directory``: its modules
+    at ``rev`` (git show), imports made package-relative (the only change)."""
+    import re
+    import subprocess
+
+    pkg = os.path.join(directory, "baseline_hand")
+    os.makedirs(pkg)
+    for name in HAND_MODULES:
+        src = subprocess.run(["git", "-C", ROOT, "show", f"{rev}:mlg_solver/gears/{name}.py"], check=True,
+                             capture_output=True, text=True).stdout  # fmt: skip
+        with open(os.path.join(pkg, name + ".py"), "w") as f:
+            f.write(re.sub(r"from mlg_solver\.gears\.(\w+) import", r"from .\1 import", src))
+    with open(os.path.join(pkg, "__init__.py"), "w") as f:
+        f.write("from .model import dparams, jacobian, residual\nfrom .params import GearParams, param_vector\n"
+                "from .statics import statics\n")
+
+
+_HAND_DIR = tempfile.mkdtemp(prefix="mlg_hand_baseline_")
+atexit.register(shutil.rmtree, _HAND_DIR, True)
+unpack_hand_baseline(_HAND_DIR)
+sys.path.insert(0, _HAND_DIR)
 
 import baseline_hand as hand  # noqa: E402
 from baseline_hand import model as hand_model  # noqa: E402
