@@ -33,7 +33,7 @@ import numpy as np
 
 from mlg_solver.gears.layout import GearLayout, layout_for
 
-_SOURCES = ("equations.py", "layout.py", "compiled.py")
+_SOURCES = ("equations.py", "layout.py")  # with casadi_functions below: what the generated code depends on
 CFLAGS = ("-O1", "-fPIC")  # -O2 compiles twice as long for a few per cent
 _FUNCTIONS = ("res", "jac", "hess")
 
@@ -47,6 +47,9 @@ def source_hash(n_stays: int) -> str:
     here = Path(__file__).parent
     for name in _SOURCES:
         h.update((here / name).read_bytes())
+    own = Path(__file__).read_text()  # only casadi_functions: other edits here need no rebuild
+    start = own.index("\ndef casadi_functions")
+    h.update(own[start : own.index("\ndef ", start + 1)].encode())
     return h.hexdigest()[:16]
 
 
@@ -76,7 +79,8 @@ def casadi_functions(layout: GearLayout):
 def build(n_stays: int, directory: Path | None = None) -> Path:
     """Generate and compile the shared library for ``n_stays`` (if not cached); return its path.
 
-    The three functions are compiled as separate units in parallel, then linked."""
+    The three functions are compiled as separate units in parallel, then linked; libraries of
+    the same topology built from older equations are removed from the cache."""
     directory = Path(directory or cache_dir())
     target = directory / f"mlg_gear{n_stays}_{source_hash(n_stays)}.so"
     if target.exists():
@@ -103,6 +107,9 @@ def build(n_stays: int, directory: Path | None = None) -> Path:
         so_tmp = Path(tmp) / target.name
         subprocess.run([cc, "-shared", "-o", str(so_tmp), *(o for o, _ in jobs), "-lm"], check=True, capture_output=True)
         os.replace(so_tmp, target)  # atomic: concurrent builders leave one complete file
+    for stale in directory.glob(f"mlg_gear{n_stays}_*.so"):  # libraries of older equations
+        if stale != target:
+            stale.unlink(missing_ok=True)  # a process that loaded it keeps its mapping
     return target
 
 
