@@ -372,16 +372,17 @@ def serial_results(base, names, work: list, opts: RunOptions) -> Iterator[list]:
 
 def dask_results(base, names, work: list, opts: RunOptions, scheduler: str | None = None, workers: int = 2,
                  security=None) -> Iterator[list]:  # fmt: skip
-    """Chunks as tasks on a Dask cluster: ``scheduler`` (``tcp://HOST:PORT`` or ``tls://...``
-    with ``security``) or, without it, a LocalCluster of ``workers`` single-threaded processes on
-    127.0.0.1 (no dashboard), closed afterwards."""
+    """Chunks as tasks on a Dask cluster: ``scheduler`` (``tcp://HOST:PORT``, or ``tls://...``
+    with ``security``, a distributed.security.Security; None: Dask's configuration) or, without
+    it, a LocalCluster of ``workers`` single-threaded processes on 127.0.0.1 (no dashboard),
+    closed afterwards."""
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, security=security)  # fmt: skip
-        client = Client(cluster, security=security)
+                               dashboard_address=None)  # fmt: skip
+        client = Client(cluster)
     else:
         client = Client(scheduler, security=security)
     try:

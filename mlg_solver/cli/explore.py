@@ -34,9 +34,11 @@ def _runner(args):
         raise ParameterError("workers", f"must be >= 1, got {args.workers}")
     if args.scheduler is not None:
         return functools.partial(dask_results, scheduler=args.scheduler, security=_security(args))
+    if _security(args) is not None:
+        raise ParameterError("tls", "--tls-ca-file/--tls-cert/--tls-key are for a --scheduler tls://HOST:PORT")
     if args.workers == 1:
         return serial_results
-    return functools.partial(dask_results, workers=args.workers, security=_security(args))
+    return functools.partial(dask_results, workers=args.workers)
 
 
 def cmd_explore(args) -> int:

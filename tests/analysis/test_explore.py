@@ -215,3 +215,41 @@ def test_every_column_is_documented_with_its_unit():
     for name, unit in COLUMN_UNITS.items():
         if name != "values":
             assert f"| `{name}` | {unit} |" in doc, name
+
+
+def _certificates(d):
+    """A CA and one certificate for 127.0.0.1 signed by it (openssl), as PEM files in ``d``."""
+    import subprocess
+
+    def run(*a):
+        subprocess.run(["openssl", *a], check=True, capture_output=True, cwd=d)
+
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-keyout", "ca-key.pem", "-out", "ca.pem",
+        "-subj", "/CN=mlg test CA")  # fmt: skip
+    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "key.pem", "-out", "req.pem", "-subj", "/CN=127.0.0.1")
+    (d / "ext.cnf").write_text("subjectAltName=IP:127.0.0.1\n")
+    run("x509", "-req", "-in", "req.pem", "-CA", "ca.pem", "-CAkey", "ca-key.pem", "-CAcreateserial", "-days", "1",
+        "-out", "cert.pem", "-extfile", "ext.cnf")  # fmt: skip
+    return str(d / "ca.pem"), str(d / "cert.pem"), str(d / "key.pem")
+
+
+@pytest.mark.skipif(__import__("shutil").which("openssl") is None, reason="needs the openssl command")
+def test_tls_scheduler_runs_the_client_with_certificates_and_refuses_one_without(tmp_path, capsys):
+    from distributed import Client, LocalCluster
+    from distributed.security import Security
+
+    ca, cert, key = _certificates(tmp_path)
+    sec = Security(tls_ca_file=ca, tls_scheduler_cert=cert, tls_scheduler_key=key, tls_worker_cert=cert,
+                   tls_worker_key=key, tls_client_cert=cert, tls_client_key=key, require_encryption=True)  # fmt: skip
+    out = str(tmp_path / "tls.csv")
+    with LocalCluster(n_workers=1, threads_per_worker=1, protocol="tls://", host="127.0.0.1", security=sec,
+                      dashboard_address=None) as cluster:  # fmt: skip
+        addr = cluster.scheduler_address
+        assert addr.startswith("tls://127.0.0.1:")
+        argv = ["explore", "--vary", "b=0.28:0.3:2", "--out", out, "--scheduler", addr, "--quiet"]
+        assert main([*argv, "--tls-ca-file", ca, "--tls-cert", cert, "--tls-key", key]) == 0
+        assert [r["status"] for r in read_table(out)] == ["ok", "ok"]
+        with pytest.raises(TypeError, match="TLS expects"):  # no certificates: no connection
+            Client(addr, timeout="2s")
+    assert main(["explore", "--vary", "b=0.28:0.3:2", "--out", out, "--tls-ca-file", ca]) == 2
+    assert "--scheduler" in capsys.readouterr().err
