@@ -9,6 +9,9 @@ angles as ``*_deg`` in degrees. The keys are the names of ``--set`` and ``mlg pa
     psi_d_deg = 6
     [[sidestay]]          # one table per sidestay assembly, in order; none = the paper's one stay
     A = [0.61878433, 1.35897094, 0.25376302]    # global X, Y, Z; B and E in strut body x, s, p
+    [[case]]              # optional load cases (:class:`LoadCase`), each with a name
+    name = "2.5 g"
+    load_factor = 2.5
 
 Every value is tracked: :attr:`GearFile.provenance` maps its dotted key (``actuator.psi_d_deg``,
 ``sidestay[2].L3``) to ``"file"`` or ``"default"``. A bad file raises :class:`GearFileError` (a
@@ -25,10 +28,52 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from typing import Iterator
 
-from mlg_solver.gears.params import ActuatorGeometry, GearParams, ParameterError, Sidestay
+from mlg_solver.gears.params import ActuatorGeometry, GearParams, ParameterError, Sidestay, finite_number
 
 STRUT_NAMES = ("L1", "m1", "m_wheel")
 STAY_SECTION = "sidestay"
+CASE_SECTION = "case"
+DIRECTIONS = ("retraction", "extension")
+
+
+def _case_field(default, unit: str, doc: str, kind: str = "load"):
+    return field(default=default, metadata={"unit": unit, "doc": doc, "kind": kind})
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """One load case of a gear (a ``[[case]]`` table): the loads the actuator works against.
+
+    Gravity is the gear's scaled by ``load_factor``; the other loads replace the gear's own where
+    given (None: the gear's value). ``direction`` only labels the case: the quasi-static force of
+    an extension is that of the retraction through the same states. SI units, angles in rad.
+    """
+
+    name: str = _case_field("", "-", "the case's name, unique in the file", "text")
+    load_factor: float = _case_field(1.0, "1", "n: gravity scaled by n, > 0")
+    flow_speed: float | None = _case_field(None, "m/s", "U_inf: air speed (default the gear's), >= 0")
+    flow_angle: float | None = _case_field(None, "rad", "alpha: flow direction from the global Y axis", "angle")
+    moment: float | None = _case_field(None, "N m", "pure moment M on the strut about X, > 0 aids retraction")
+    unlock_force: float | None = _case_field(None, "N", "stay 1's unlock force (default the gear's)")
+    direction: str = _case_field("retraction", "-", "retraction or extension (a label)", "text")
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ParameterError("name", f"must be a non-empty string, got {self.name!r}")
+        if not finite_number("load_factor", self.load_factor) > 0:
+            raise ParameterError("load_factor", f"must be > 0, got {self.load_factor!r}")
+        for name in ("flow_speed", "flow_angle", "moment", "unlock_force"):
+            if getattr(self, name) is not None:
+                finite_number(name, getattr(self, name))
+        if self.flow_speed is not None and not self.flow_speed >= 0:
+            raise ParameterError("flow_speed", f"must be >= 0 m/s, got {self.flow_speed!r}")
+        if self.direction not in DIRECTIONS:
+            raise ParameterError("direction", f"must be one of {', '.join(DIRECTIONS)}, got {self.direction!r}")
+
+    def apply(self, params: GearParams) -> GearParams:
+        """The gear under this case's loads."""
+        kw = {k: getattr(self, k) for k in ("flow_speed", "flow_angle", "moment", "unlock_force")}
+        return params.replace(gravity=params.gravity * self.load_factor, **{k: v for k, v in kw.items() if v is not None})
 
 
 class GearFileError(ParameterError):
@@ -79,6 +124,7 @@ SECTIONS: dict[str, tuple[Key, ...]] = {
     "loads": _keys(GearParams, lambda f: f.name not in STRUT_NAMES and f.metadata["kind"] not in ("stays", "actuator")),
     "actuator": _keys(ActuatorGeometry, lambda f: True),
     STAY_SECTION: _keys(Sidestay, lambda f: True),
+    CASE_SECTION: _keys(LoadCase, lambda f: True),
 }  # fmt: skip
 
 
@@ -125,6 +171,7 @@ class GearFile:
     params: GearParams
     source: str
     provenance: dict = field(default_factory=dict)  # dotted key -> "file" | "default"
+    cases: tuple = ()  # LoadCase of every [[case]] table, in order
 
 
 # --- reading ------------------------------------------------------------------------------------
@@ -166,6 +213,10 @@ def _typed(key: Key, v):
         if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
             raise ValueError(f"must be 3 numbers [{', '.join('XYZ' if key.name == 'A' else 'xsp')}], got {v!r}")
         return tuple(float(x) for x in v)
+    if key.kind == "text":
+        if not isinstance(v, str):
+            raise ValueError(f"must be a string, got {v!r} ({_toml_type(v)})")
+        return v
     if key.kind == "flag":
         if not isinstance(v, bool):
             raise ValueError(f"must be true or false, got {v!r} ({_toml_type(v)})")
@@ -247,7 +298,25 @@ def gear_file_from_text(text: str, source: str = "<string>") -> GearFile:
         lambda name: "strut" if name in STRUT_NAMES else "loads",
     )  # fmt: skip
     provenance = {e.path: "file" if e.path in rd.present else "default" for e in entries(params)}
-    return GearFile(params, source, provenance)
+    return GearFile(params, source, provenance, _cases(rd, doc.get(CASE_SECTION, [])))
+
+
+def _cases(rd: _Reader, raw) -> tuple:
+    """The LoadCase of every ``[[case]]`` table; each needs a name, unique in the file."""
+    if not isinstance(raw, list):
+        hint = f"; write [[{CASE_SECTION}]], not [{CASE_SECTION}]" if isinstance(raw, dict) else ""
+        raise rd.error(CASE_SECTION, f"must be [[{CASE_SECTION}]] tables, got {raw!r}{hint}", CASE_SECTION)
+    cases, seen = [], {}
+    for k, t in enumerate(raw, 1):
+        kw = rd.table(CASE_SECTION, k, t)
+        if "name" not in kw:
+            raise rd.error(f"{CASE_SECTION}[{k}].name", "missing: every case needs a name", CASE_SECTION, k)
+        if kw["name"] in seen:
+            raise rd.error(f"{CASE_SECTION}[{k}].name", f"{kw['name']!r} repeats case {seen[kw['name']]}",
+                           CASE_SECTION, k, "name")  # fmt: skip
+        seen[kw["name"]] = k
+        cases.append(rd.build(LoadCase, kw, lambda _: CASE_SECTION, k))
+    return tuple(cases)
 
 
 def read_gear_file(path) -> GearFile:
