@@ -39,9 +39,11 @@ from mlg_solver.gears.geometric import geometric_force
 from mlg_solver.gears.kinematics import P, actuator_length, actuator_lever, kinematics
 from mlg_solver.analysis.metrics import DEFAULT_START, required_moment
 from mlg_solver.gears.params import GearParams
+from mlg_solver.figures.layout import RING, note, place_notes
 
 DPI = 100
-SURFACE_VIEW = (35.0, -125.0)  # elevation, azimuth of the 3D surface [deg]
+SURFACE_VIEW = (20.0, 75.0)  # elevation, azimuth of the 3D surface [deg]
+SURFACE_PSI_DEG = (6.0, 50.0)  # psi_d range of the 3D surface, as the paper's Fig. 8c
 # Values the paper reports (read from its text; figures by eye).
 PAPER = {
     "peak_b10_psi6_kN": 230.0,  # Fig. 8a / 13c
@@ -66,6 +68,7 @@ class FigureFile:
     data: list
     caption: str
     values: dict = field(default_factory=dict)  # computed numbers the figure shows, beside the paper's
+    figure: object = field(default=None, repr=False, compare=False)  # the matplotlib Figure drawn (for tests)
 
 
 @dataclass
@@ -87,9 +90,12 @@ class Report:
 
 # --------------------------------------------------------------------------------------------
 def _figure(w, h):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    return Figure(figsize=(w, h), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(w, h), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)  # a renderer for placing the notes
+    return fig
 
 
 def _save(fig, path):
@@ -119,16 +125,18 @@ def _kN(x):
     return np.asarray(x, float) / 1e3
 
 
-def _paper_point(ax, x, y, text, yerr=None, dx=6, dy=6, ha="left"):
-    """An orange diamond (with an optional error bar) and a label: a value the paper reports."""
+def _paper_mark(ax, x, y, yerr=None):
+    """An orange diamond (with an optional error bar): a value the paper reports."""
     if yerr is not None:
         ax.errorbar([x], [y], yerr=[[yerr[0]], [yerr[1]]], fmt="D", color=C_PAPER, ms=6, capsize=4, zorder=6)
     else:
         ax.plot([x], [y], "D", color=C_PAPER, ms=6, zorder=6, mec="black", mew=0.6)
-    far = abs(dx) + abs(dy) > 20
-    ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", color=C_PAPER, fontsize=8.5, ha=ha,
-                fontweight="bold", bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85),
-                arrowprops=dict(arrowstyle="-", color=C_PAPER, lw=0.8) if far else None, zorder=7)  # fmt: skip
+
+
+def _paper_point(ax, x, y, text, yerr=None, offsets=RING):
+    """A value the paper reports, with a note placed off the curves."""
+    _paper_mark(ax, x, y, yerr)
+    note(ax, text, (x, y), C_PAPER, offsets=offsets, fontweight="bold")
 
 
 def _runs(kinds):
@@ -140,6 +148,25 @@ def _runs(kinds):
             j += 1
         out.append((i, j + 1, kinds[i]))
         i = j + 1
+    return out
+
+
+def _kind_segments(fc, kinds):
+    """A fold locus cut where its kind changes: [(kind, Theta1 [deg], psi_d [deg], F_act [kN]), ...], each
+    run ending and the next starting at the located cusp between them (the cusp nearest the change)."""
+    pts = np.stack([_deg(fc.theta1), _deg(fc.psi_d), _kN(fc.actuator_force)], axis=-1)
+    cusps = np.array([[cu["theta1_deg"], cu["psi_d_deg"], cu["actuator_force"] / 1e3] for cu in fc.cusps])
+    runs = _runs(kinds)
+    joints = []
+    for (_, j, _), _ in zip(runs, runs[1:]):
+        mid = (pts[j - 1, :2] + pts[j, :2]) / 2
+        joints.append(cusps[np.argmin(np.hypot(*(cusps[:, :2] - mid).T))] if len(cusps) else (pts[j - 1] + pts[j]) / 2)
+    out = []
+    for k, (i, j, kind) in enumerate(runs):
+        seg = [joints[k - 1][None]] if k > 0 else []
+        seg += [pts[i:j]] + ([joints[k][None]] if k < len(joints) else [])
+        seg = np.vstack(seg)
+        out.append((kind, seg[:, 0], seg[:, 1], seg[:, 2]))
     return out
 
 
@@ -167,13 +194,23 @@ def gear_poses(params: GearParams, angles_deg=GEAR_ANGLES_DEG, n_trace=91):
     return th, poses, tr_th, traces
 
 
+def _frame(ax, pts, pad=0.12):
+    """Limits of a 2D view: the drawn points plus a margin, equal scales, the box fitted to them."""
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal", adjustable="box")
+
+
 def fig_gear(out, params: GearParams) -> FigureFile:
     th, poses, tr_th, traces = gear_poses(params)
-    fig = _figure(14.0, 5.0)
-    gs = fig.add_gridspec(1, 3, width_ratios=[1.25, 1.0, 1.0])
-    ax3 = fig.add_subplot(gs[0], projection="3d")
-    axt = fig.add_subplot(gs[1])
-    axs = fig.add_subplot(gs[2])
+    every = np.concatenate([np.reshape(v, (-1, 3)) for v in (*poses.values(), *traces.values())])
+    span = every.max(axis=0) - every.min(axis=0)
+    fig = _figure(12.0, 7.4)
+    gs = fig.add_gridspec(2, 2, width_ratios=[0.9, 1.0], height_ratios=[span[0] + 0.3, span[2] + 0.3])
+    ax3 = fig.add_subplot(gs[:, 0], projection="3d")
+    axt = fig.add_subplot(gs[0, 1])
+    axs = fig.add_subplot(gs[1, 1])
     links = (("O", "wheel", 3.0), ("A", "C", 2.0), ("C", "B", 2.0), ("D", "C", 1.4), ("D", "E", 1.4), ("P", "Q", 1.2))
     moving = ("B", "C", "D", "E", "wheel")
     for i, (t, col) in enumerate(zip(th, POSE_COLOURS)):
@@ -181,8 +218,8 @@ def fig_gear(out, params: GearParams) -> FigureFile:
         for a, b, lw in links:
             seg = np.stack([poses[a][i], poses[b][i]])
             ls = ":" if a == "P" else "-"
-            ax3.plot(seg[:, 0], seg[:, 1], seg[:, 2], ls, color=col, lw=lw)
-            axt.plot(seg[:, 1], seg[:, 0], ls, color=col, lw=lw, label=lab if a == "O" else None)
+            ax3.plot(seg[:, 0], seg[:, 1], seg[:, 2], ls, color=col, lw=lw, label=lab if a == "O" else None)
+            axt.plot(seg[:, 1], seg[:, 0], ls, color=col, lw=lw)
             axs.plot(seg[:, 1], seg[:, 2], ls, color=col, lw=lw)
         J = np.array([poses[j][i] for j in "OABCDE"])
         ax3.scatter(J[:, 0], J[:, 1], J[:, 2], color=col, s=10)
@@ -190,37 +227,42 @@ def fig_gear(out, params: GearParams) -> FigureFile:
         axs.plot(J[:, 1], J[:, 2], "o", color=col, ms=3)
     for j in moving:
         T = traces[j]
-        ax3.plot(T[:, 0], T[:, 1], T[:, 2], color=C_MAX, lw=0.9)
-        axt.plot(T[:, 1], T[:, 0], color=C_MAX, lw=0.9, label="joint traces" if j == "B" else None)
+        ax3.plot(T[:, 0], T[:, 1], T[:, 2], color=C_MAX, lw=0.9, label="joint traces" if j == "B" else None)
+        axt.plot(T[:, 1], T[:, 0], color=C_MAX, lw=0.9)
         axs.plot(T[:, 1], T[:, 2], color=C_MAX, lw=0.9)
-    for j in "OABCDE":  # label the joints on the mid-cycle pose
+    mid = POSE_COLOURS[1]
+    for j in (*"OABCDE", "wheel"):  # the joints of the mid-cycle pose, named in every view
         x, y, z = poses[j][1]
-        axs.annotate(j, (y, z), xytext=(3, 3), textcoords="offset points", fontsize=8, color=POSE_COLOURS[1])
-        axt.annotate(j, (y, x), xytext=(3, 3), textcoords="offset points", fontsize=8, color=POSE_COLOURS[1])
+        ax3.text(x, y, z, f" {j}", fontsize=9, color=mid, fontweight="bold", zorder=20,
+                 bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.75))
+        note(axs, j, (y, z), mid, fontsize=8.5, offsets=RING[:32])
+        note(axt, j, (y, x), mid, fontsize=8.5, offsets=RING[:32])
+    lo, hi = every.min(axis=0) - 0.1, every.max(axis=0) + 0.1
+    ax3.set_xlim(lo[0], hi[0])
+    ax3.set_ylim(lo[1], hi[1])
+    ax3.set_zlim(hi[2], lo[2])  # Z points down
+    ax3.set_box_aspect(tuple(hi - lo), zoom=0.95)
+    ax3.set_xticks([0.0, 0.5])
     ax3.set_xlabel("X [m]")
     ax3.set_ylabel("Y [m]")
     ax3.set_zlabel("Z [m] (down)")
-    ax3.set_xlim(-0.4, 1.0)
-    ax3.set_ylim(-0.2, 3.0)
-    ax3.set_zlim(3.0, -0.4)  # Z points down
-    ax3.set_box_aspect((1.4, 3.2, 3.4), zoom=0.95)
-    ax3.set_xticks([0.0, 0.5, 1.0])
-    ax3.view_init(elev=22, azim=-35)
-    ax3.set_title("(a) 3D view (Z down)", fontsize=10)
+    ax3.view_init(elev=18, azim=-50)
+    ax3.set_title("(a) 3D view (Z down); joints named on the Theta1 = 40 deg pose", fontsize=10)
+    ax3.legend(fontsize=8, loc="upper left")
     axt.set_xlabel("Y [m] (retraction direction)")
-    axt.set_ylabel("X [m] (strut rotation axis)")
+    axt.set_ylabel("X [m]")
     axt.set_title("(b) top view, (X, Y) plane", fontsize=10)
-    axt.set_aspect("equal", adjustable="datalim")
+    _frame(axt, every[:, [1, 0]], pad=0.1)
     axs.set_xlabel("Y [m] (retraction direction)")
     axs.set_ylabel("Z [m] (down)")
+    _frame(axs, every[:, [1, 2]], pad=0.1)
     axs.invert_yaxis()
-    axs.set_aspect("equal", adjustable="datalim")
     axs.set_title("(c) side view, (Y, Z) plane", fontsize=10)
     for ax in (axt, axs):
         ax.grid(alpha=0.3)
-    axt.legend(fontsize=8, loc="lower right")
     fig.suptitle("The gear at three points of the retraction (paper Fig. 3): strut O-wheel, sidestay A-C-B, "
                  "lockstay C-D-E, actuator P-Q (dotted)", fontsize=10)  # fmt: skip
+    place_notes(fig)
     png = os.path.join(out, "fig03_gear.png")
     _save(fig, png)
     rows = []
@@ -231,7 +273,7 @@ def fig_gear(out, params: GearParams) -> FigureFile:
         for j in moving:
             rows.append(["trace", math.degrees(t), j, *(float(v) for v in traces[j][i])])
     data = _csv(os.path.join(out, "fig03_gear.csv"), ["kind", "theta1_deg", "point", "X_m", "Y_m", "Z_m"], rows)
-    return FigureFile("fig03_gear", png, [data], "The gear at Theta1 = 89.5, 40 and 0 deg (paper Fig. 3).")
+    return FigureFile("fig03_gear", png, [data], "The gear at Theta1 = 89.5, 40 and 0 deg (paper Fig. 3).", figure=fig)
 
 
 # --------------------------------------------------------------------------------------------
@@ -254,17 +296,14 @@ def fig_force_theta(out, params: GearParams, psis=(6.0, 50.0)) -> FigureFile:
             peak = f.kind == "maximum" and m.peak_kind == "fold_maximum" and abs(f.theta1 - m.peak_theta1) < 1e-9
             ax.plot(math.degrees(f.theta1), f.actuator_force / 1e3, "o", color=c, ms=7, mec="black", zorder=5,
                     label=f"fold ({f.kind}{' = peak' if peak else ''})")  # fmt: skip
-            right = math.degrees(f.theta1) > 60
-            ax.annotate(f"{f.kind}{' (peak)' if peak else ''}\n{f.actuator_force / 1e3:.1f} kN at "
-                        f"{math.degrees(f.theta1):.1f} deg", (math.degrees(f.theta1), f.actuator_force / 1e3),
-                        xytext=(-10 if right else 8, -28 if f.kind == "maximum" else -6), textcoords="offset points",
-                        fontsize=8, color=c, ha="right" if right else "left")  # fmt: skip
+            note(ax, f"{f.kind}{' (peak)' if peak else ''}\n{f.actuator_force / 1e3:.1f} kN at "
+                 f"{math.degrees(f.theta1):.1f} deg", (math.degrees(f.theta1), f.actuator_force / 1e3), c)
         if m.peak_kind != "fold_maximum":
             ax.plot(math.degrees(m.peak_theta1), m.peak_force / 1e3, "*", color="black", ms=11, zorder=6,
                     label=f"peak {m.peak_force / 1e3:.1f} kN ({m.peak_kind.replace('_', ' ')})")  # fmt: skip
         if psi == 6.0:
-            _paper_point(ax, math.degrees(m.peak_theta1), PAPER["peak_b10_psi6_kN"], "paper: 230 kN", dx=-10, dy=10,
-                         ha="right")  # fmt: skip
+            _paper_point(ax, math.degrees(m.peak_theta1), PAPER["peak_b10_psi6_kN"], "paper: 230 kN",
+                         offsets=[o for o in RING if o[1] > 0])  # fmt: skip
         if psi == 50.0 and 6.0 in branches:
             ref = branches[6.0].metrics.peak_force
             ax.annotate(f"paper: no maximum; the retracted hold is\n'slightly higher' than the 6 deg peak "
@@ -289,11 +328,12 @@ def fig_force_theta(out, params: GearParams, psis=(6.0, 50.0)) -> FigureFile:
         }  # fmt: skip
     fig.suptitle("Retraction equilibria: actuator force against strut angle (paper Fig. 8a, b), F_unlock = 0",
                  fontsize=10)  # fmt: skip
+    place_notes(fig)
     png = os.path.join(out, "fig08ab_force_theta.png")
     _save(fig, png)
     data.append(_json(os.path.join(out, "fig08ab_force_theta.json"), values))
     return FigureFile("fig08ab_force_theta", png, data, "F_act against Theta1 for psi_d = 6 and 50 deg, b = 10 % L1 "
-                      "(paper Fig. 8a, b); folds marked.", values)  # fmt: skip
+                      "(paper Fig. 8a, b); folds marked.", values, fig)  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -313,43 +353,114 @@ def _loci(study, frac):
     return [(label, fc) for (f, label), fc in study.fold_curves.items() if f == frac]
 
 
+def view_direction(ax):
+    """Unit vector toward the viewer of a 3D axes, in its box coordinates (exact for an orthographic
+    projection: every ray of sight is parallel to it)."""
+    e, a = math.radians(ax.elev), math.radians(ax.azim)
+    return np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+
+
+def _limits(ax):
+    return np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()], float), np.asarray(ax.get_box_aspect(), float)
+
+
+def to_box(ax, xyz):
+    """Data coordinates (..., 3) of a 3D axes to its box coordinates."""
+    lim, box = _limits(ax)
+    return (np.asarray(xyz, float) - lim[:, 0]) / (lim[:, 1] - lim[:, 0]) * box
+
+
+def from_box(ax, q):
+    lim, box = _limits(ax)
+    return lim[:, 0] + np.asarray(q, float) / box * (lim[:, 1] - lim[:, 0])
+
+
+def seen_over_surface(ax, xyz, height, n_steps=400, lift=0.004):
+    """Whether each point (x, y, z) of a 3D axes is seen from the viewer over the graph z = height(x, y):
+    no point of its ray of sight (toward the viewer) lies under the graph by more than ``lift`` of the box
+    height. ``height(x, y)`` returns NaN outside the graph's domain (the ray has left it: nothing there hides)."""
+    q0 = to_box(ax, xyz)
+    d = view_direction(ax)
+    box = _limits(ax)[1]
+    t = np.linspace(0.0, float(np.linalg.norm(box)), n_steps)[1:]
+    ray = from_box(ax, q0[:, None, :] + t[None, :, None] * d)  # (points, steps, 3)
+    h = height(ray[..., 0], ray[..., 1])
+    tol = lift * (ax.get_zlim3d()[1] - ax.get_zlim3d()[0])
+    under = np.isfinite(h) & (ray[..., 2] < h - tol)
+    return ~np.any(under, axis=1)
+
+
+def _grid_height(th_deg, psi_deg, F_kN):
+    """height(Theta1 [deg], psi_d [deg]) -> F_act [kN] by bilinear interpolation of the surface grid, NaN outside."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    order = np.argsort(th_deg)
+    f = RegularGridInterpolator((th_deg[order], psi_deg), F_kN[order], bounds_error=False, fill_value=np.nan)
+    return lambda x, y: f(np.stack([x, y], axis=-1))
+
+
+def _light_map():
+    from matplotlib import colormaps
+    from matplotlib.colors import ListedColormap
+
+    return ListedColormap(colormaps["Greens"](np.linspace(0.04, 0.62, 256)), name="mlg_light_greens")
+
+
 def fig_surface(out, study, frac=0.10) -> FigureFile:
+    from matplotlib import patheffects
+
     th, psi, F = _surface(study, frac)
-    fig = _figure(13.0, 5.0)
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    fig = _figure(13.5, 5.6)
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d", computed_zorder=False)
     ax = fig.add_subplot(1, 2, 2)
     TT, PP = np.meshgrid(_deg(th), _deg(psi), indexing="ij")
     # (c) over the paper's range psi_d = 6..50 deg; (d) over the whole study, colours capped (psi_d = 1 deg
     # needs about 1 MN at the start, which would flatten everything else)
-    sel = (_deg(psi) >= 6.0 - 1e-9) & (_deg(psi) <= 50.0 + 1e-9)
+    lo3, hi3 = SURFACE_PSI_DEG
+    sel = (_deg(psi) >= lo3 - 1e-9) & (_deg(psi) <= hi3 + 1e-9)
     f_cap = float(np.ceil(np.max(_kN(F[:, sel])) / 50.0) * 50.0)
     levels = np.linspace(0.0, f_cap, 25)
-    ax3.plot_surface(TT[:, sel], PP[:, sel], _kN(F[:, sel]), cmap="viridis", vmin=0, vmax=f_cap, alpha=0.8,
-                     linewidth=0, antialiased=True, rstride=2, cstride=1)  # fmt: skip
-    cs = ax.contourf(TT, PP, np.minimum(_kN(F), f_cap), levels=levels, cmap="viridis", extend="max")
+    cmap = _light_map()
+    ax3.plot_surface(TT[:, sel], PP[:, sel], _kN(F[:, sel]), cmap=cmap, vmin=0, vmax=f_cap, linewidth=0.2,
+                     edgecolor=(0, 0, 0, 0.12), antialiased=True, rstride=2, cstride=1, zorder=1)  # fmt: skip
+    ax3.set_proj_type("ortho")
+    ax3.view_init(*SURFACE_VIEW)
+    ax3.set_xlim(0, 89.5)
+    ax3.set_ylim(lo3, hi3)
+    ax3.set_zlim(0, f_cap)
+    height = _grid_height(_deg(th), _deg(psi[sel]), _kN(F[:, sel]))
+    cs = ax.contourf(TT, PP, np.minimum(_kN(F), f_cap), levels=levels, cmap=cmap, extend="max")
     cb = fig.colorbar(cs, ax=ax, shrink=0.9)
     cb.set_label("F_act [kN]")
+    halo = [patheffects.withStroke(linewidth=4.2, foreground="white")]
     drawn = set()
     loci_json = {}
     for label, fc in _loci(study, frac):
-        kinds = list(fc.kind)
-        for i, j, kind in _runs(kinds):
-            sl = slice(i, min(j + 1, len(kinds)))  # join the runs at the cusp
+        kinds = [str(k) for k in fc.kind]
+        for kind, t_deg, p_deg, f_kN in _kind_segments(fc, kinds):
             c = C_MAX if kind == "maximum" else C_MIN
             lab = f"locus of {'maxima' if kind == 'maximum' else 'minima'}"
-            ax.plot(_deg(fc.theta1[sl]), _deg(fc.psi_d[sl]), "-", color=c, lw=2.2, label=None if lab in drawn else lab)
-            in3 = (_deg(fc.psi_d[sl]) >= 6.0 - 1e-9) & (_deg(fc.psi_d[sl]) <= 50.0 + 1e-9)
-            x3 = np.where(in3, _deg(fc.theta1[sl]), np.nan)
-            ax3.plot(x3, _deg(fc.psi_d[sl]), _kN(fc.actuator_force[sl]), color=c, lw=2.4, zorder=10)
+            ax.plot(t_deg, p_deg, "-", color=c, lw=2.2, label=None if lab in drawn else lab, path_effects=halo,
+                    gid=f"locus {label} {kind}")  # fmt: skip
             drawn.add(lab)
+            # on the surface: inside panel (c)'s range and where the surface does not hide it
+            xyz = np.stack([t_deg, p_deg, f_kN], axis=-1)
+            show = (p_deg >= lo3 - 1e-9) & (p_deg <= hi3 + 1e-9)
+            show[show] = seen_over_surface(ax3, xyz[show], height)
+            ax3.plot(np.where(show, t_deg, np.nan), p_deg, f_kN, color=c, lw=2.4, zorder=3, path_effects=halo,
+                     gid=f"locus {label} {kind}")  # fmt: skip
+            if kind == "minimum" and label.startswith("maximum") and kinds[0] == kinds[-1] == "maximum":
+                k = int(np.argmin(np.abs(p_deg - (p_deg[0] + p_deg[-1]) / 2)))
+                span = f"psi_d = {min(p_deg[[0, -1]]):.2f} .. {max(p_deg[[0, -1]]):.2f} deg"
+                note(ax, f"minima between the cusps\n({span})", (t_deg[k], p_deg[k]), C_MIN,
+                     offsets=[o for o in RING if o[1] > 0])  # fmt: skip
         for cu in fc.cusps:
             ax.plot(cu["theta1_deg"], cu["psi_d_deg"], "*", color=C_CUSP, ms=12, mfc="white", zorder=7,
                     label=None if "cusp" in drawn else "cusp (maximum meets minimum)")  # fmt: skip
             drawn.add("cusp")
-            if not 6.0 <= cu["psi_d_deg"] <= 50.0:
-                continue
-            ax3.scatter([cu["theta1_deg"]], [cu["psi_d_deg"]], [cu["actuator_force"] / 1e3], marker="*", s=90,
-                        color="white", edgecolor="black", zorder=11)  # fmt: skip
+            pt = np.array([[cu["theta1_deg"], cu["psi_d_deg"], cu["actuator_force"] / 1e3]])
+            if lo3 <= cu["psi_d_deg"] <= hi3 and seen_over_surface(ax3, pt, height)[0]:
+                ax3.plot(*pt.T, "*", ms=11, color="white", mec="black", zorder=4)
         loci_json[label] = {"psi_d_deg": _deg(fc.psi_d).tolist(), "theta1_deg": _deg(fc.theta1).tolist(),
                             "actuator_force_N": fc.actuator_force.tolist(), "kind": kinds, "cusps": fc.cusps,
                             "end": fc.end}  # fmt: skip
@@ -358,26 +469,27 @@ def fig_surface(out, study, frac=0.10) -> FigureFile:
     psi_leave = max(leave) if leave else None
     pd = PAPER["maxima_disappear_b10_psi_deg"]
     ax.axhline(pd, color=C_PAPER, ls="--", lw=1.3)
-    ax.annotate(f"paper: maxima disappear at {pd:g} deg", (88, pd), xytext=(0, 3), textcoords="offset points",
-                ha="right", color=C_PAPER, fontsize=8.5, fontweight="bold")  # fmt: skip
+    note(ax, f"paper: maxima disappear at {pd:g} deg", (60, pd), C_PAPER, fontweight="bold",
+         offsets=[(0, 4), (0, -4), (-40, 4), (40, 4), (-40, -4), (40, -4)])  # fmt: skip
     if psi_leave is not None:
         ax.plot(0, psi_leave, "s", color=C_MAX, ms=7, mec="black", zorder=8, clip_on=False,
                 label=f"maxima leave at Theta1 = 0: psi_d = {psi_leave:.2f} deg")  # fmt: skip
     ax.set_xlabel("Theta1 [deg]")
     ax.set_ylabel("psi_d [deg]")
     ax.set_xlim(0, 89.5)
-    ax.set_ylim(psi[0] * 180 / math.pi, psi[-1] * 180 / math.pi)
-    ax.legend(fontsize=8, loc="upper left", framealpha=0.85)
+    on_loci = np.concatenate([_deg(fc.psi_d) for _, fc in _loci(study, frac)] + [_deg(psi)])
+    ax.set_ylim(float(on_loci.min()), float(on_loci.max()))  # the family's range, and the loci's beyond it
+    ax.legend(fontsize=8, loc="upper left", framealpha=0.9)
     ax.set_title(f"(d) top view over psi_d = {math.degrees(psi[0]):g}..{math.degrees(psi[-1]):g} deg "
                  f"(colours capped at {f_cap:g} kN)", fontsize=10)  # fmt: skip
     ax3.set_xlabel("Theta1 [deg]")
     ax3.set_ylabel("psi_d [deg]")
     ax3.set_zlabel("F_act [kN]")
-    ax3.view_init(*SURFACE_VIEW)
-    ax3.set_zlim(0, f_cap)
-    ax3.set_title("(c) surface of equilibria, psi_d = 6..50 deg (as the paper)", fontsize=10)
+    ax3.set_title(f"(c) surface of equilibria, psi_d = {lo3:g}..{hi3:g} deg (as the paper);\n"
+                  "loci drawn where the surface does not hide them", fontsize=10)  # fmt: skip
     fig.suptitle(f"Equilibria over the actuator angle, a = b = {100 * frac:.0f} % L1 (paper Fig. 8c): red maxima, "
                  "blue minima, stars cusps", fontsize=10)  # fmt: skip
+    place_notes(fig)
     png = os.path.join(out, "fig08c_surface.png")
     _save(fig, png)
     rows = [[math.degrees(t), *(float(v) for v in F[i])] for i, t in enumerate(th)]
@@ -386,7 +498,8 @@ def fig_surface(out, study, frac=0.10) -> FigureFile:
     d2 = _json(os.path.join(out, "fig08c_fold_loci.json"), loci_json)
     return FigureFile("fig08c_surface", png, [d1, d2], "F_act over (Theta1, psi_d) for b = 10 % L1 with the loci of "
                       "maxima and minima and the cusps (paper Fig. 8c).",
-                      {"maxima_leave_theta0_psi_d_deg": psi_leave, "paper_maxima_disappear_psi_d_deg": pd})  # fmt: skip
+                      {"maxima_leave_theta0_psi_d_deg": psi_leave, "paper_maxima_disappear_psi_d_deg": pd},
+                      fig)  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -427,16 +540,18 @@ def fig_metrics(out, study) -> FigureFile:
         psi = _deg([m.value for m in b10.members])
         e6, e50 = (b10.members[int(np.argmin(np.abs(psi - v)))].metrics.efficiency for v in (6, 50))
         values["b10"].update({"efficiency_psi6": e6, "efficiency_psi50": e50})
-        _paper_point(ax_e, 6, 100 * PAPER["efficiency_b10_psi6"], "paper 92 % (b = 10 %)", dx=12, dy=8)
-        _paper_point(ax_e, 50, 100 * PAPER["efficiency_b10_psi50"], "paper 43 % (b = 10 %)", dx=10, dy=22)
-        _paper_point(ax_p, 6, PAPER["peak_b10_psi6_kN"], "paper 230 kN (b = 10 %)", dx=12, dy=45)
-        _paper_point(ax_p, PAPER["min_peak_b10_psi_deg"], PAPER["min_peak_b10_kN"],
-                     "paper: minimum 180 kN\nat 27 deg (b = 10 %)", dx=28, dy=-42, ha="left")  # fmt: skip
+        _paper_point(ax_e, 6, 100 * PAPER["efficiency_b10_psi6"], "paper 92 % (b = 10 %)")
+        _paper_point(ax_e, 50, 100 * PAPER["efficiency_b10_psi50"], "paper 43 % (b = 10 %)")
+        _paper_mark(ax_p, 6, PAPER["peak_b10_psi6_kN"])
+        _paper_mark(ax_p, PAPER["min_peak_b10_psi_deg"], PAPER["min_peak_b10_kN"])
     if 0.35 in study.families:
         lo, hi = PAPER["min_peak_b35_kN"]
-        _paper_point(ax_p, 6, PAPER["peak_b35_psi6_kN"], "paper 140 kN (b = 35 %)", dx=8, dy=-62)
-        _paper_point(ax_p, PAPER["min_peak_b35_psi_deg"], (lo + hi) / 2, "paper 40-45 kN at 38 deg (b = 35 %)",
-                     yerr=((hi - lo) / 2, (hi - lo) / 2), dx=10, dy=-22)  # fmt: skip
+        _paper_mark(ax_p, 6, PAPER["peak_b35_psi6_kN"])
+        _paper_mark(ax_p, PAPER["min_peak_b35_psi_deg"], (lo + hi) / 2, yerr=((hi - lo) / 2, (hi - lo) / 2))
+    # the curves crowd the marks: their values in one note, in the free space under the curves
+    note(ax_p, "paper (diamonds):\nb = 10 %: 230 kN at 6 deg,\n  smallest 180 kN at 27 deg\n"
+         "b = 35 %: 140 kN at 6 deg,\n  smallest 40-45 kN at 38 deg", (0.0, 0.0), C_PAPER, xycoords="axes fraction",
+         fontsize=7.5, fontweight="bold", offsets=[(4, 4), (4, 30), (4, 60)])  # fmt: skip
     ax_s.set_ylabel("stroke = L_act(89.5 deg) - L_act(0) [m]")
     ax_e.set_ylabel("efficiency = work / (F_max x stroke) [%]")
     ax_p.set_ylabel("peak F_act over the retraction [kN]")
@@ -450,18 +565,26 @@ def fig_metrics(out, study) -> FigureFile:
         ax.grid(alpha=0.3)
     ax_s.legend(fontsize=8)
     ax_p.legend(handles=[h1, h2], fontsize=8, loc="upper right")  # the colours of b: panel (a)
-    ref = [m.metrics.peak_force for fam in study.families.values() for m in fam.members if m.value >= math.radians(5.9)]
-    ax_p.set_ylim(0, 1.3 * max(ref) / 1e3 if ref else None)  # psi_d = 1 deg (about 1 MN) is off the scale
+    # every member on the scale: psi_d = 1 deg needs about 1 MN, the smallest peaks are about 40 kN, so a log axis
+    every = np.array([m.metrics.peak_force for fam in study.families.values() for m in fam.members]) / 1e3
+    ax_p.set_yscale("log")
+    ax_p.set_ylim(10 ** (math.floor(math.log10(0.8 * every.min()) * 10) / 10),
+                  10 ** (math.ceil(math.log10(1.15 * every.max()) * 10) / 10))  # fmt: skip
+    ax_p.grid(alpha=0.3, which="both")
+    ticks = [t for t in (20, 50, 100, 200, 500, 1000, 2000) if ax_p.get_ylim()[0] <= t <= ax_p.get_ylim()[1]]
+    ax_p.set_yticks(ticks, [f"{t:g}" for t in ticks])
+    ax_p.minorticks_off()
     ax_e.set_ylim(0, 100)
     fig.suptitle("Design drivers against the deployed actuator angle for each moment arm b (a = 10 % L1, "
                  "F_unlock = 0, Theta1 89.5 -> 0 deg)", fontsize=10)  # fmt: skip
+    place_notes(fig)
     png = os.path.join(out, "fig11_13_metrics.png")
     _save(fig, png)
     data = _csv(os.path.join(out, "fig11_13_metrics.csv"),
                 ["b_fraction", "psi_d_deg", "peak_force_N", "peak_kind", "peak_theta1_deg", "efficiency", "stroke_m",
                  "n_maxima"], rows)  # fmt: skip
     return FigureFile("fig11_13_metrics", png, [data], "Stroke, efficiency and peak force against psi_d for b = 10 to "
-                      "35 % L1 (paper Figs. 11, 13).", values)  # fmt: skip
+                      "35 % L1 (paper Figs. 11, 13).", values, fig)  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -508,7 +631,7 @@ def fig_geometric(out, params: GearParams, psis=(6.0, 50.0), n=361) -> FigureFil
                 [[float(cols[c][i]) for c in names] for i in range(n)])  # fmt: skip
     caption = ("Retraction moment against M_max cos(Theta1) (paper Fig. 15), and the geometric model against the "
                "full one (paper Fig. 16 against Fig. 8).")
-    return FigureFile("fig15_16_geometric", png, [data], caption, values)
+    return FigureFile("fig15_16_geometric", png, [data], caption, values, fig)
 
 
 # --------------------------------------------------------------------------------------------

@@ -26,12 +26,33 @@ FIGURES = ["fig03_gear", "fig08ab_force_theta", "fig08c_surface", "fig11_13_metr
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory, reuse_quick_study):
-    """`mlg report --quick`, its case study the session's (run once, shared with the `mlg study` test)."""
+def drawn(tmp_path_factory, reuse_quick_study):
+    """`mlg report --quick`, its case study the session's (run once, shared with the `mlg study` test):
+    the output directory and the matplotlib figures it drew (name -> Figure)."""
+    import mlg_solver.figures.report as report_mod
+
     out = tmp_path_factory.mktemp("report")
-    with reuse_quick_study():
+    made = []
+    real = report_mod.make_report
+
+    def keep(*args, **kwargs):
+        made.append(real(*args, **kwargs))
+        return made[-1]
+
+    with reuse_quick_study(), pytest.MonkeyPatch.context() as mp:
+        mp.setattr(report_mod, "make_report", keep)
         assert mlg(["report", "--quick", "--out", str(out)]) == 0
-    return out
+    return out, {f.name: f.figure for f in made[0].figures}
+
+
+@pytest.fixture(scope="module")
+def report(drawn):
+    return drawn[0]
+
+
+@pytest.fixture(scope="module")
+def figures(drawn):
+    return drawn[1]
 
 
 def rows(path):
@@ -157,10 +178,14 @@ def test_fig03_gear_is_the_kinematics(report):
     assert {r[2] for r in body if r[0] == "trace"} == {"B", "C", "D", "E", "wheel"}
 
 
-def test_readme_figures_exist_and_are_small():
-    """The PNGs the README shows are committed in docs/figures/ (mlg report --out docs/figures)."""
-    text = (REPO / "README.md").read_text()
-    links = re.findall(r"\((docs/figures/[\w.-]+\.png)\)", text)
+def test_gallery_figures_exist_and_are_small():
+    """The PNGs the gallery (docs/figures.md) and the README show are committed in docs/figures/
+    (mlg report --out docs/figures)."""
+    links = []
+    for page, prefix in (("docs/figures.md", "docs/"), ("README.md", "")):
+        if (REPO / page).exists():
+            found = re.findall(r"\(((?:docs/)?figures/[\w.-]+\.png)\)", (REPO / page).read_text())
+            links += [prefix + link for link in found]
     assert set(Path(link).stem for link in links) >= set(FIGURES)
     for link in links:
         size, std, ink = picture_ok(REPO / link)
@@ -172,3 +197,166 @@ def test_report_imports_matplotlib_lazily():
                           "assert 'matplotlib' not in sys.modules"], capture_output=True, text=True, timeout=60,
                          cwd=REPO)  # fmt: skip
     assert res.returncode == 0, res.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# What the figures draw: fold kinds, axes limits, notes, hidden lines
+
+
+def _axes(fig, three_d):
+    return [ax for ax in fig.axes if (ax.name == "3d") == three_d and ax.get_label() != "<colorbar>"]
+
+
+def _locus_lines(ax):
+    """(label, kind, Line2D) of every fold-locus line drawn in an axes (gid "locus <label> <kind>")."""
+    out = []
+    for ln in ax.get_lines():
+        gid = ln.get_gid() or ""
+        if gid.startswith("locus "):
+            _, label, kind = gid.split()
+            out.append((label, kind, ln))
+    return out
+
+
+def dense_extrema(psi_deg, th_lo=0.3, th_hi=89.3, step=0.01):
+    """Interior extrema of F_act(Theta1) at each psi_d by a dense scan of the closed-form equilibria
+    (independent of the fold continuation): {psi: [(theta_deg, kind), ...]}."""
+    th = np.arange(th_lo, th_hi, step)
+    F = equilibrium_batch(GearParams(), np.radians(th)[:, None], psi_d=np.radians(psi_deg)[None, :],
+                          check=False).actuator_force  # fmt: skip
+    out = {}
+    for k, psi in enumerate(psi_deg):
+        d = np.diff(F[:, k])
+        i = np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)[0] + 1
+        out[psi] = sorted((float(th[j]), "maximum" if d[j - 1] > 0 else "minimum") for j in i)
+    return out
+
+
+def drawn_crossings(lines, psi):
+    """Where the drawn loci cross psi_d = psi: [(theta_deg, drawn kind), ...] sorted by Theta1."""
+    out = []
+    for _, kind, ln in lines:
+        x, y = (np.asarray(v, float) for v in ln.get_data())
+        for i in np.nonzero((y[:-1] - psi) * (y[1:] - psi) < 0)[0]:
+            out.append((float(x[i] + (psi - y[i]) / (y[i + 1] - y[i]) * (x[i + 1] - x[i])), kind))
+    return sorted(out)
+
+
+# psi_d values away from the cusps (1.37, 21.09, 23.82 deg) and the loci's joints at 6 deg; 22.5 lies
+# between the cusps, where `mlg scan --set psi_d_deg=22.5` finds max 25.47, min 16.41, max 5.68 deg
+PSI_CHECK = [3.0, 5.0, 10.0, 15.0, 20.0, 21.5, 22.5, 23.5, 24.2, 30.0, 45.0]
+
+
+def test_fig08c_drawn_fold_kinds_are_the_data_kinds(figures, report):
+    from matplotlib.colors import to_hex
+
+    from mlg_solver.figures.report import C_MAX, C_MIN
+
+    fig = figures["fig08c_surface"]
+    (top,) = [ax for ax in _axes(fig, False) if _locus_lines(ax)]
+    lines = _locus_lines(top)
+    for _, kind, ln in lines:  # drawn in the colour of its kind
+        assert to_hex(ln.get_color()) == (C_MAX if kind == "maximum" else C_MIN)
+    scan = dense_extrema(np.array(PSI_CHECK))
+    for psi in PSI_CHECK:
+        got, want = drawn_crossings(lines, psi), scan[psi]
+        assert [k for _, k in got] == [k for _, k in want], (psi, got, want)
+        np.testing.assert_allclose([t for t, _ in got], [t for t, _ in want], atol=0.1, err_msg=str(psi))
+    # at 22.5 deg by Theta1: maximum 5.7, minimum 16.4, maximum 25.5, minimum 87.9 deg
+    assert [k for _, k in scan[22.5]] == ["maximum", "minimum", "maximum", "minimum"]
+    # along the locus from the 6 deg maximum the drawn kind switches exactly at the located cusps
+    up = [(kind, ln) for label, kind, ln in lines if label == "maximum_up"]
+    assert [k for k, _ in up] == ["maximum", "minimum", "maximum"]
+    cusps = json.loads((report / "fig08c_fold_loci.json").read_text())["maximum_up"]["cusps"]
+    for (_, a), (_, b), cu in zip(up, up[1:], cusps):
+        joint = np.array(a.get_xydata()[-1])
+        np.testing.assert_allclose(joint, b.get_xydata()[0])
+        np.testing.assert_allclose(joint, [cu["theta1_deg"], cu["psi_d_deg"]], rtol=1e-12)  # the located cusp
+    # the 3D panel draws the same lines, same kinds and colours
+    (ax3,) = _axes(fig, True)
+    assert [(lab, k, to_hex(ln.get_color())) for lab, k, ln in _locus_lines(ax3)] == \
+        [(lab, k, to_hex(ln.get_color())) for lab, k, ln in lines]  # fmt: skip
+
+
+def test_fig08c_loci_on_the_surface_are_not_hidden_by_it(figures):
+    """Each drawn 3D locus point is seen over the surface: no point of its ray toward the viewer lies
+    under the closed-form surface; and the view direction used is matplotlib's line of sight."""
+    from mpl_toolkits.mplot3d import proj3d
+
+    from mlg_solver.figures.report import SURFACE_PSI_DEG, from_box, seen_over_surface, to_box, view_direction
+
+    (ax3,) = _axes(figures["fig08c_surface"], True)
+    p = np.array([40.0, 20.0, 150.0])
+    ends = [proj3d.proj_transform(*np.array([q]).T, ax3.get_proj())
+            for q in (p, from_box(ax3, to_box(ax3, p) + 0.3 * view_direction(ax3)))]  # fmt: skip
+    np.testing.assert_allclose(np.ravel(ends[0][:2]), np.ravel(ends[1][:2]), atol=1e-12)  # along the line of sight
+    assert ends[1][2][0] < ends[0][2][0]  # toward the viewer (matplotlib draws larger depth first)
+    lo, hi = SURFACE_PSI_DEG
+    gear = GearParams()
+
+    def height(x, y):
+        out = np.full(np.shape(x), np.nan)
+        ok = (x >= 0) & (x <= 89.5) & (y >= lo) & (y <= hi)
+        out[ok] = equilibrium_batch(gear, np.radians(x[ok]), psi_d=np.radians(y[ok]), check=False).actuator_force / 1e3
+        return out
+
+    shown = total = 0
+    for _, _, ln in _locus_lines(ax3):
+        xyz = np.array(ln.get_data_3d(), float).T
+        inside = (xyz[:, 1] >= lo - 1e-9) & (xyz[:, 1] <= hi + 1e-9)
+        drawn = inside & np.all(np.isfinite(xyz), axis=1)
+        assert np.all(seen_over_surface(ax3, xyz[drawn], height)), ln.get_gid()
+        shown, total = shown + drawn.sum(), total + inside.sum()
+    assert total > 50 and shown / total > 0.9, (shown, total)  # this view hides almost nothing
+
+
+def _inside(pts, box, tol=1.5):
+    return np.all((pts[:, 0] >= box.x0 - tol) & (pts[:, 0] <= box.x1 + tol)
+                  & (pts[:, 1] >= box.y0 - tol) & (pts[:, 1] <= box.y1 + tol))  # fmt: skip
+
+
+@pytest.mark.parametrize("name", FIGURES)
+def test_plotted_data_stays_within_the_axes(figures, name):
+    from matplotlib.collections import LineCollection, PathCollection
+
+    fig = figures[name]
+    renderer = fig.canvas.get_renderer()
+    n = 0
+    for ax in _axes(fig, False):
+        box = ax.get_window_extent(renderer)
+        for ln in ax.get_lines():
+            xy = ln.get_transform().transform(np.asarray(ln.get_xydata(), float))
+            xy = xy[np.all(np.isfinite(xy), axis=1)]
+            assert _inside(xy, box), (name, ax.get_title(), ln.get_label())
+            n += len(xy)
+        for c in ax.collections:
+            if isinstance(c, LineCollection):
+                for seg in c.get_segments():
+                    assert _inside(c.get_transform().transform(np.asarray(seg, float)), box), (name, ax.get_title())
+            elif isinstance(c, PathCollection):
+                assert _inside(c.get_offset_transform().transform(c.get_offsets()), box), (name, ax.get_title())
+    for ax in _axes(fig, True):
+        lims = [sorted(ax.get_xlim3d()), sorted(ax.get_ylim3d()), sorted(ax.get_zlim3d())]
+        for ln in ax.get_lines():
+            xyz = np.array(ln.get_data_3d(), float).T
+            xyz = xyz[np.all(np.isfinite(xyz), axis=1)]
+            for k, (lo, hi) in enumerate(lims):
+                assert np.all((xyz[:, k] >= lo - 1e-9) & (xyz[:, k] <= hi + 1e-9)), (name, ln.get_gid(), k)
+            n += len(xyz)
+    assert n > 100
+
+
+@pytest.mark.parametrize("name", FIGURES)
+def test_notes_are_inside_their_axes_and_off_the_curves(figures, name):
+    """Every text written in a 2D panel lies inside it and covers no drawn line, marker or error bar."""
+    from mlg_solver.figures.layout import drawn_points, text_box
+
+    fig = figures[name]
+    renderer = fig.canvas.get_renderer()
+    for ax in _axes(fig, False):
+        box, pts = ax.get_window_extent(renderer), drawn_points(ax)
+        for t in ax.texts:
+            tb = text_box(t, renderer)
+            assert box.x0 <= tb.x0 and tb.x1 <= box.x1 and box.y0 <= tb.y0 and tb.y1 <= box.y1, (name, t.get_text())
+            covered = (pts[:, 0] > tb.x0) & (pts[:, 0] < tb.x1) & (pts[:, 1] > tb.y0) & (pts[:, 1] < tb.y1)
+            assert not covered.any(), (name, t.get_text(), int(covered.sum()))
