@@ -41,7 +41,7 @@ class RecoverResult:
     def summary(self) -> str:
         if self.rewritten:
             return (f"recovered {self.messages} message(s) of {self.bag.mcap} ({self.original_bytes} -> {self.bytes} "
-                    f"bytes; the original ended: {self.problem}); wrote {self.bag.metadata_yaml}")  # fmt: skip
+                    f"bytes), wrote {self.bag.metadata_yaml}\n  the original: {self.problem}")  # fmt: skip
         if self.metadata_written:
             return f"{self.bag.mcap} was complete ({self.messages} message(s)); wrote {self.bag.metadata_yaml}"
         return f"{self.bag.mcap} is complete ({self.messages} message(s)) and has its {METADATA_FILE}: nothing to do"

@@ -1,4 +1,4 @@
-"""`mlg replay BAG.mcap`: the offline replay of a recorded sweep in rerun (registered through the mlg.commands entry points).
+"""`mlg replay BAG`: the offline replay of a recorded sweep in rerun (registered through the mlg.commands entry points).
 
 Imports neither rclpy nor rerun at registration: rerun is imported only when the command runs.
 """
@@ -13,10 +13,13 @@ from mlg_solver.cli.main import EXIT_BAD_INPUT, EXIT_OK
 
 
 def cmd_replay(args) -> int:
-    for bag in args.bag:
-        if not os.path.isfile(bag):
-            print(f"mlg: error: bag: no such file: {bag}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+    from mlg_ros.bags.layout import BagPathError, resolve_bag
+
+    try:
+        files = [os.fspath(resolve_bag(bag).mcap) for bag in args.bag]  # a run directory or its .mcap
+    except BagPathError as exc:
+        print(f"mlg: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.port is not None and not 0 <= args.port <= 65535:
         print(f"mlg: error: port: must be in [0, 65535], got {args.port}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -25,17 +28,18 @@ def cmd_replay(args) -> int:
     except ImportError:
         print("mlg: error: rerun-sdk is not installed (scripts/bootstrap.sh --with-rerun)", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from mlg_ros.replay.viewer import is_mcap, replay
+    from mlg_ros.bags.reader import is_mcap
+    from mlg_ros.replay.viewer import replay
 
-    for bag in args.bag:
+    for bag in files:
         if not is_mcap(bag):
             print(f"mlg: error: bag: not an MCAP file: {bag}", file=sys.stderr)
             return EXIT_BAD_INPUT
 
     save = args.save
     if not (save or args.spawn or args.serve):
-        save = os.path.splitext(args.bag[0])[0] + ".rrd"
-    bags = args.bag if len(args.bag) > 1 else args.bag[0]
+        save = os.path.splitext(files[0])[0] + ".rrd"  # in the (first) bag's run directory
+    bags = files if len(files) > 1 else files[0]
     replay(bags, save=save, spawn=args.spawn, serve=args.serve, port=args.port, wait=args.serve_seconds)
     return EXIT_OK
 
@@ -45,11 +49,13 @@ def register(sub):
         "replay",
         help="show a recorded sweep (MCAP) in rerun: the 3D gear over the retraction, force curves, folds",
         description="Read a sweep recording (MCAP, mlg_msgs) without ROS and log it to rerun. With none of "
-        "--save/--spawn/--serve, saves BAG.rrd next to the (first) bag. A file cut short is shown up to the cut. "
+        "--save/--spawn/--serve, saves the (first) bag's .mcap path with the suffix .rrd (bags/<run_id>/<run_id>.rrd). "
+        "A file cut short is shown up to the cut. "
         "Several bags: their force curves and series in one recording, each branch labelled by its bag's file "
         "stem (e.g. a one-stay and a two-stay run of the same strut); the 3D gear is the first bag's.",
     )  # fmt: skip
-    rp.add_argument("bag", nargs="+", help="MCAP file(s) written by the sweep recorder (bags/*.mcap)")
+    rp.add_argument("bag", nargs="+", help="bag(s) written by the sweep recorder: the run directory (bags/<run_id>) "
+                    "or its .mcap file")  # fmt: skip
     rp.add_argument("--save", metavar="OUT.rrd", help="write a rerun recording file (open with: rerun OUT.rrd)")
     g = rp.add_mutually_exclusive_group()
     g.add_argument("--spawn", action="store_true", help="start a rerun viewer (bound to 127.0.0.1) and stream to it")
