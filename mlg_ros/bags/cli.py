@@ -27,7 +27,8 @@ def bag_info(path) -> dict:
     if bag.metadata_yaml.is_file():
         meta = read_metadata(bag.directory)
         listed = {t["topic_metadata"]["name"]: t["message_count"] for t in meta.get("topics_with_message_count", [])}
-        agrees = meta.get("message_count") == seen.message_count and listed == {t["name"]: t["messages"] for t in topics}
+        counted = {t["name"]: t["messages"] for t in topics}
+        agrees = meta.get("message_count") == seen.message_count and listed == counted
         yaml_state = "agrees with the file" if agrees else "DISAGREES with the file (run `mlg bag recover`)"
     run = seen.record("mlg_run") or {}
     return {
@@ -65,7 +66,9 @@ def _gear_line(gear_toml: str | None) -> str:
 
 
 def _print_info(info: dict) -> None:
-    state = "complete" if info["complete"] else f"INCOMPLETE: {info['problem']} (run `mlg bag recover {info['directory']}`)"
+    state = "complete"
+    if not info["complete"]:
+        state = f"INCOMPLETE: {info['problem']} (run `mlg bag recover {info['directory']}`)"
     start = "-"
     if info["start_ns"] is not None:
         start = datetime.fromtimestamp(info["start_ns"] * 1e-9, timezone.utc).isoformat(timespec="milliseconds")

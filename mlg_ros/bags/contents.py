@@ -74,7 +74,10 @@ class BagContents:
         out = []
         for cid, ch in self.channels.items():
             schema = self.schemas.get(ch.schema_id)
-            qos = yaml.safe_load(ch.metadata.get("offered_qos_profiles", "")) or []
+            try:
+                qos = yaml.safe_load(ch.metadata.get("offered_qos_profiles", "")) or []
+            except yaml.YAMLError:  # a channel from another writer: its QoS are not listed
+                qos = []
             out.append(TopicRecord(ch.topic, schema.name if schema else "", ch.metadata.get("topic_type_hash", ""),
                                    tuple(qos), self.counts.get(cid, 0)))  # fmt: skip
         return out

@@ -260,15 +260,16 @@ def read_bag(path) -> Recording:
     factory = DecoderFactory()
     decoders = {}
     points, folds, summaries, params_msgs = [], [], [], []
-    n_bad = [0]
+    n_bad = 0
 
     def on_record(rec, seen):
+        nonlocal n_bad
         if not isinstance(rec, Message):
             return
         ch = seen.channels.get(rec.channel_id)
         sc = seen.schemas.get(ch.schema_id) if ch is not None else None
         if sc is None:
-            n_bad[0] += 1
+            n_bad += 1
             return
         if not any(_is(sc.name, t) for t in ("BranchPoint", "Fold", "BranchSummary", "GearParameters")):
             return
@@ -277,7 +278,7 @@ def read_bag(path) -> Recording:
                 decoders[sc.id] = factory.decoder_for(ch.message_encoding, sc)
             msg = decoders[sc.id](rec.data)
         except Exception:  # noqa: BLE001 - one bad message must not hide the rest
-            n_bad[0] += 1
+            n_bad += 1
             return
         if _is(sc.name, "BranchPoint"):
             points.append(msg)
@@ -295,7 +296,7 @@ def read_bag(path) -> Recording:
                   if cid not in seen.channels or seen.channels[cid].schema_id not in seen.schemas)  # fmt: skip
     n_msg = seen.message_count - orphans
     return _assemble(mcap_path, points, folds, summaries, params_msgs, metadata, topics, seen.complete,
-                     seen.problem, n_msg, n_bad[0])  # fmt: skip
+                     seen.problem, n_msg, n_bad)  # fmt: skip
 
 
 def _same(x, y) -> bool:

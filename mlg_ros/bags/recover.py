@@ -86,13 +86,15 @@ class _Copier:
         elif isinstance(record, Message) and record.channel_id in self.channel_ids:
             w.add_message(self.channel_ids[record.channel_id], log_time=record.log_time, data=record.data,
                           publish_time=record.publish_time, sequence=record.sequence)  # fmt: skip
-        elif isinstance(record, Metadata) and not (record.name == ROSBAG2_RECORD and SERIALIZED_METADATA in record.metadata):
-            w.add_metadata(record.name, dict(record.metadata))
+        elif isinstance(record, Metadata):
+            if not (record.name == ROSBAG2_RECORD and SERIALIZED_METADATA in record.metadata):  # rewritten at the end
+                w.add_metadata(record.name, dict(record.metadata))
         elif isinstance(record, Attachment):
             w.add_attachment(record.create_time, record.log_time, record.name, record.media_type, record.data)
 
 
-def recover_bag(path, *, compression: CompressionType = CompressionType.ZSTD, chunk_size: int = 1 << 20) -> RecoverResult:
+def recover_bag(path, *, compression: CompressionType = CompressionType.ZSTD,
+                chunk_size: int = 1 << 20) -> RecoverResult:  # fmt: skip
     """Make the bag at ``path`` (run directory or MCAP file) complete. Raises BagPathError when
     the path names no bag, the file is not in a directory of its own or holds no MCAP header."""
     bag = resolve_bag(path)

@@ -134,7 +134,7 @@ def test_a_file_cut_anywhere_recovers_the_messages_of_its_complete_chunks(comple
     # expected: from the chunk index of the whole file, the messages of every chunk that ends before the cut
     whole = [c for c in summary.chunk_indexes if c.chunk_start_offset + c.chunk_length <= size]
     last_time = max((c.message_end_time for c in whole), default=None)
-    expected = [(1_000_000 + 10 * k, k) for k in range(400) if last_time is not None and 1_000_000 + 10 * k <= last_time]
+    expected = [(1_000_000 + 10 * k, k) for k in range(400) if last_time and 1_000_000 + 10 * k <= last_time]
     assert len(expected) > 0 and len(summary.chunk_indexes) > 8
     bag = tmp_path / "cut"
     bag.mkdir()
