@@ -18,6 +18,7 @@ def static_dict(r, count) -> dict:
         "worst_force_theta1_deg": math.degrees(r.worst_force_theta1),
         "worst_position_m": r.worst_position_m,
         "worst_position_theta1_deg": math.degrees(r.worst_position_theta1),
+        "worst_reaction_rel": r.worst_reaction_rel,
         "force_scale": r.force_scale,
         "elapsed_s": {"mlg": r.elapsed_mlg_s, "exudyn": r.elapsed_exudyn_s},
         "goals": {"force_rel": FORCE_GOAL, "position_m": POSITION_GOAL, "met": meets_goals(r)},
@@ -29,7 +30,8 @@ def static_dict(r, count) -> dict:
                         "redundant": int(count.redundant_numerical), "dof_with_actuator": int(count.dof_with_actuator),
                         "redundant_with_actuator": int(count.redundant_with_actuator)},  # fmt: skip
         "points": [{"theta1_deg": math.degrees(q.theta1), "force_mlg": q.force_mlg, "force_exudyn": q.force_exudyn,
-                    "force_rel": q.force_rel, "position_m": q.position_m} for q in r.points],  # fmt: skip
+                    "force_rel": q.force_rel, "position_m": q.position_m, "reaction_rel": q.reaction_rel}
+                   for q in r.points],  # fmt: skip
     }
 
 
@@ -93,6 +95,7 @@ def _static(args, params) -> int:
         f"(goal {FORCE_GOAL:g}) at Theta1 = {math.degrees(r.worst_force_theta1):.4g} deg\n"
         f"  worst joint position difference {r.worst_position_m:.3g} m (goal {POSITION_GOAL:g} m) at Theta1 = "
         f"{math.degrees(r.worst_position_theta1):.4g} deg\n"
+        f"  worst strut reaction difference at B and E {r.worst_reaction_rel:.3g} of the gear's weight\n"
         f"  elapsed: mlg {r.elapsed_mlg_s:.3f} s, Exudyn {r.elapsed_exudyn_s:.3f} s"
     )
     _emit(d, args.json, text)

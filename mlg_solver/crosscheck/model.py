@@ -107,6 +107,7 @@ class ExudynGear:
         self.wheel_point = BodyPoint(self.strut, (0.0, p.L1, 0.0))
         self.links: list[dict] = []
         self.joint_points: list[dict[str, list[BodyPoint]]] = []
+        self.strut_joints: list[dict[str, object]] = []  # per stay: the spherical joints B and E
         self._unlock_loads = []
         for k, stay in enumerate(p.stays):
             J = {name: np.asarray(v, float) for name, v in kins[k].joints.items()}
@@ -123,10 +124,13 @@ class ExudynGear:
                 self._R_ref[bodies[i]], self._x_ref[bodies[i]] = R, centre
             items = {"ground": ground, "strut": self.strut, **bodies}
             points: dict[str, list[BodyPoint]] = {"O": [BodyPoint(self.strut, (0.0, 0.0, 0.0))]}
+            on_strut = {}
             for joint, first, second, kind in JOINTS:
                 pos = J[joint]
                 if kind == "spherical":
-                    mbs.CreateSphericalJoint(itemNumbers=[items[first], items[second]], position=pos)
+                    obj = mbs.CreateSphericalJoint(itemNumbers=[items[first], items[second]], position=pos)
+                    if second == "strut":
+                        on_strut[joint] = obj
                 else:
                     mbs.CreateRevoluteJoint(itemNumbers=[items[first], items[second]], position=pos, axis=n)
                 for item in (first, second):
@@ -134,6 +138,7 @@ class ExudynGear:
                         points.setdefault(joint, []).append(self._body_point(items[item], pos))
             self.links.append(bodies)
             self.joint_points.append(points)
+            self.strut_joints.append(on_strut)
             if stay.unlock_force != 0.0:
                 self._add_unlock_force(bodies[4], J["D"], stay.unlock_force)
         if p.moment != 0.0:
@@ -184,6 +189,14 @@ class ExudynGear:
         """Theta1 [rad] from the wheel point's current position."""
         w = self.position(self.wheel_point)
         return math.atan2(w[2], w[1])
+
+    def strut_reactions(self) -> list[dict[str, np.ndarray]]:
+        """Per stay, after a static solve: the force [N, global] on the strut from link 3 at B and
+        from link 5 at E (mlg's G1;3 and G1;5): Exudyn's ``Force`` output of each spherical joint,
+        whose first marker is on the link and second on the strut."""
+        force = self.exu.OutputVariableType.Force
+        return [{name: np.asarray(self.mbs.GetObjectOutput(obj, force)) for name, obj in stay.items()}
+                for stay in self.strut_joints]  # fmt: skip
 
     def joint_positions(self) -> list[dict[str, list[np.ndarray]]]:
         """Per stay: joint name -> its position on each body that carries it (O, A, B, C, D, E)."""

@@ -5,8 +5,9 @@ drag left out). Exudyn gets the actuator length of each of mlg's solutions as th
 actuator constraint and solves the statics itself (Newton on its own coordinates, stepping from
 the reference configuration up and down the range, at most ``max_step`` of strut angle per solve);
 the Lagrange multiplier of the constraint is its actuator force. Compared: the actuator force,
-relative to the force scale (m1/2 + m_wheel) g L1 / (b sin psi_d), and every joint position
-(O, A, B, C, D, E of each stay, on every body that carries it) [m].
+relative to the force scale (m1/2 + m_wheel) g L1 / (b sin psi_d), every joint position
+(O, A, B, C, D, E of each stay, on every body that carries it) [m], and the stays' reactions on
+the strut at B and E (mlg's G1;3 and G1;5, Y and Z) relative to the gear's weight.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class StaticPoint:
     force_exudyn: float  # [N]
     force_rel: float  # |difference| / force scale
     position_m: float  # largest joint position difference [m]
+    reaction_rel: float  # largest difference of the strut reactions at B and E (Y, Z) / gear weight
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,7 @@ class StaticCheck:
     worst_force_theta1: float  # [rad]
     worst_position_m: float
     worst_position_theta1: float  # [rad]
+    worst_reaction_rel: float  # strut reactions at B and E (Y, Z), over the gear's weight
     force_scale: float  # [N]
     elapsed_mlg_s: float
     elapsed_exudyn_s: float
@@ -85,7 +88,7 @@ def solve_static_at(gear: ExudynGear, settings, length: float) -> None:
 def march(gear: ExudynGear, settings, thetas, lengths, start_theta: float, max_step: float = MAX_STEP) -> list:
     """From the current state (at strut angle ``start_theta``), solve at each (theta, length) in
     order, inserting intermediate actuator lengths so that no solve moves the strut more than
-    ``max_step``; returns (F_act, joint positions) per target."""
+    ``max_step``; returns (F_act, joint positions, strut reactions) per target."""
     act = gear.params.actuator
     out = []
     prev = start_theta
@@ -94,7 +97,7 @@ def march(gear: ExudynGear, settings, thetas, lengths, start_theta: float, max_s
         for j in range(1, steps):
             solve_static_at(gear, settings, float(actuator_length(prev + (th - prev) * j / steps, act.a, act.b, act.psi_d)))
         solve_static_at(gear, settings, length)
-        out.append((gear.actuator_force("static"), gear.joint_positions()))
+        out.append((gear.actuator_force("static"), gear.joint_positions(), gear.strut_reactions()))
         prev = th
     return out
 
@@ -109,7 +112,7 @@ def static_check(params: GearParams, n: int = 50, theta_max: float = THETA_MAX, 
     scale = force_scale(p)
 
     def failed(message, t_mlg=math.nan, t_exu=math.nan):
-        return StaticCheck(n, (), math.nan, math.nan, math.nan, math.nan, scale, t_mlg, t_exu, False, message,
+        return StaticCheck(n, (), math.nan, math.nan, math.nan, math.nan, math.nan, scale, t_mlg, t_exu, False, message,
                            params.flow_speed != 0.0)  # fmt: skip
 
     t0 = time.perf_counter()
@@ -141,13 +144,20 @@ def static_check(params: GearParams, n: int = 50, theta_max: float = THETA_MAX, 
 
     points = []
     for i, (th, eq) in enumerate(zip(thetas, eqs)):
-        F_exu, joints = results[i]
+        F_exu, joints, reactions = results[i]
         dpos = max(
             float(np.max(np.abs(x - mlg_joints[i][k][name])))
             for k, stay in enumerate(joints) for name, xs in stay.items() for x in xs
         )  # fmt: skip
-        points.append(StaticPoint(float(th), eq.actuator_force, F_exu, abs(F_exu - eq.actuator_force) / scale, dpos))
+        v = eq.variables()
+        dreac = max(
+            abs(float(reactions[k][joint][c]) - v[f"{eq.layout.stay_prefix(k)}G1_{link}{axis}"])
+            for k in range(p.n_stays) for joint, link in (("B", 3), ("E", 5)) for c, axis in ((1, "Y"), (2, "Z"))
+        )  # fmt: skip
+        points.append(StaticPoint(float(th), eq.actuator_force, F_exu, abs(F_exu - eq.actuator_force) / scale, dpos,
+                                  dreac / p.force_scale))  # fmt: skip
     wf = max(points, key=lambda q: q.force_rel)
     wp = max(points, key=lambda q: q.position_m)
-    return StaticCheck(n, tuple(points), wf.force_rel, wf.theta1, wp.position_m, wp.theta1, scale, t_mlg, t_exu,
+    wr = max(q.reaction_rel for q in points)
+    return StaticCheck(n, tuple(points), wf.force_rel, wf.theta1, wp.position_m, wp.theta1, wr, scale, t_mlg, t_exu,
                        True, "converged", params.flow_speed != 0.0)  # fmt: skip

@@ -46,6 +46,7 @@ def test_paper_gear_meets_the_goals():
     assert len(r.points) == 8 and r.points[0].theta1 == 0.0 and r.points[-1].theta1 == pytest.approx(math.radians(89))
     assert r.force_scale == pytest.approx(1550 * 9.81 * 2.9 / (0.29 * math.sin(math.radians(6))))
     assert r.worst_force_rel < FORCE_GOAL and r.worst_position_m < POSITION_GOAL
+    assert r.worst_reaction_rel < 1e-9  # the stay's reactions on the strut at B and E as well
     # the forces compared are the physical ones, not both zero: the retracted hold force is ~150 kN
     assert min(q.force_exudyn for q in r.points) > 1e5
 
@@ -59,6 +60,7 @@ def test_random_gear_with_unlock_force_and_moment(seed, n_stays):
     r = static_check(params, n=5)
     assert r.ok and r.drag_left_out
     assert r.worst_force_rel < FORCE_GOAL and r.worst_position_m < POSITION_GOAL
+    assert r.worst_reaction_rel < 1e-9  # each stay's own reactions at B and E, not only their sum
 
 
 def test_the_check_sees_a_changed_load():
