@@ -71,7 +71,7 @@ def test_the_check_sees_a_changed_load():
     mlg = static_check(params, n=2)
     theta = mlg.points[-1].theta1
     act = params.actuator
-    F, _ = march(gear, static_settings(gear.exu), [theta], [float(actuator_length(theta, act.a, act.b, act.psi_d))],
+    F, *_ = march(gear, static_settings(gear.exu), [theta], [float(actuator_length(theta, act.a, act.b, act.psi_d))],
                  math.radians(45))[0]  # fmt: skip
     assert abs(F - mlg.points[-1].force_mlg) / force_scale(params) > 1e3 * FORCE_GOAL
 
