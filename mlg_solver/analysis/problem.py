@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mlg_solver.gears.layout import BRANCH, IDX, layout_for
+from mlg_solver.gears.layout import BRANCH, IDX, STAY_FORCE_NAMES, STAY_STATE_NAMES, layout_for
 from mlg_solver.gears.model import GearModel
 from mlg_solver.gears.params import PARAM_NAMES, GearParams, ParameterError
 
@@ -237,8 +237,11 @@ class GearProblem:
 
     # -- scales for the engine -----------------------------------------------------------------
     def u_scale(self):
-        """Typical sizes: 1 m for positions, 1 rad for angles, the gear weight for forces."""
+        """Typical sizes: 1 m for positions, 1 rad for angles, the gear weight for forces; a
+        sidestay's variables times sqrt(n_stays), so that the scaled arclength of a branch (and
+        with it the number of points at the largest step) does not grow with the number of stays."""
         s = []
+        per_stay = np.sqrt(self.params.n_stays)
         for c in self.cols:
             name = self.layout.variable_names[c].split(".")[-1]
             if name.startswith("theta"):
@@ -249,6 +252,8 @@ class GearProblem:
                 s.append(0.5)
             else:
                 s.append(_scale_of("F_act", self.params) if name == "F_act" else self.params.force_scale)
+            if name in _STAY_VARIABLES:
+                s[-1] *= per_stay
         return tuple(s)
 
     def lam_scale(self):
@@ -256,6 +261,9 @@ class GearProblem:
 
     def mu_scale(self):
         return self.path.scale if self.path is not None else _scale_of(self.second, self.params)
+
+
+_STAY_VARIABLES = frozenset(STAY_STATE_NAMES + STAY_FORCE_NAMES)  # one stay's variable names
 
 
 def _scale_of(name, params):
