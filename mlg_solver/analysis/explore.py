@@ -195,16 +195,12 @@ def parse_case(text: str) -> LoadCase:
     name, _, spec = text.partition(":")
     loads = []
     for item in filter(None, (s.strip() for s in spec.split(","))):
-        key, eq, raw = item.partition("=")
+        key, _, raw = item.partition("=")
         try:
             loads.append((key.strip(), float(raw)))
         except ValueError:
             raise ParameterError(f"case {name}.{key.strip()}", f"takes KEY=NUMBER, got {item!r}") from None
-        if not eq:
-            raise ParameterError(f"case {name}", f"takes KEY=VALUE, got {item!r}")
     return LoadCase(name.strip(), tuple(loads))
-
-
 
 
 # --------------------------------------------------------------------------------------------
