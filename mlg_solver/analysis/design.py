@@ -537,13 +537,16 @@ class ParetoFront:
 def pareto(params: GearParams | None = None, spec: DesignSpec | None = None, cases=(), stroke_values=None,
            n: int = 15) -> ParetoFront:  # fmt: skip
     """Optimise for each S_max in ``stroke_values`` (default ``n`` values from 0.95 of the gear's
-    own stroke to spec.stroke_max), each from the previous optimum (continuation in the bound)."""
+    own stroke to spec.stroke_max, and the gear's own stroke), each from the previous optimum
+    (continuation in the bound)."""
     t0 = time.perf_counter()
     params = params or GearParams()
     spec = spec or DesignSpec()
     ev = DesignEvaluator(params, spec, cases)
     ref = ev.point(ev.x_of(params))
-    values = np.linspace(0.95 * ref.stroke, spec.stroke_max, n) if stroke_values is None else np.asarray(stroke_values, float)
+    if stroke_values is None:
+        stroke_values = np.append(np.linspace(0.95 * ref.stroke, spec.stroke_max, n), ref.stroke)
+    values = np.unique(np.asarray(stroke_values, float))
     rows = []
     x = None
     for s in sorted(values, reverse=True):  # from the loosest bound down, each from the last optimum
