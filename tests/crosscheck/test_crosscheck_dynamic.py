@@ -1,4 +1,4 @@
-"""The retraction in time in Exudyn: a closed form for the strut alone, the 1/T^2 law, the figure."""
+"""The retraction in time in Exudyn: Lagrange's equation of the one-coordinate gear, the 1/T^2 law, the figure."""
 
 import math
 
@@ -11,8 +11,35 @@ from scipy.optimize import brentq  # noqa: E402
 
 from mlg_solver.analysis.metrics import DEFAULT_START  # noqa: E402
 from mlg_solver.crosscheck.dynamic import START_UP, simulate, smooth_step, validity  # noqa: E402
-from mlg_solver.gears.kinematics import actuator_length, actuator_lever  # noqa: E402
+from mlg_solver.gears.kinematics import P, actuator_length, actuator_lever, kinematics  # noqa: E402
 from mlg_solver.gears.params import GearParams, ParameterError  # noqa: E402
+from mlg_solver.gears.statics import equilibrium_batch  # noqa: E402
+
+
+def prescribed_theta(params, T):
+    """Theta1(t) of the prescribed retraction, by inverting the actuator length (brentq)."""
+    act = params.actuator
+    L0, L1 = (actuator_length(th, act.a, act.b, act.psi_d) for th in (DEFAULT_START, 0.0))
+
+    def theta(t):
+        L = L0 + (L1 - L0) * smooth_step(t / T)
+        return brentq(lambda th: actuator_length(th, act.a, act.b, act.psi_d) - L, -0.1, math.pi / 2, xtol=1e-15)
+
+    return theta
+
+
+def generalized_mass(params, theta, h=1e-20):
+    """M(Theta1) with kinetic energy M Theta1'^2 / 2, from mlg's closed-form kinematics (complex
+    step): strut and wheel about O, m1 L1^2 / 3 + m_wheel L1^2; each slender link
+    m (|d cg|^2 + |d (end - start)|^2 / 12) per unit d Theta1."""
+    M = params.m1 * params.L1**2 / 3 + params.m_wheel * params.L1**2
+    for k, stay in enumerate(params.stays):
+        kc = kinematics(np.array(theta + 1j * h), P.of(params, k))
+        J = {n: np.imag(v) / h for n, v in kc.joints.items()}
+        for a, b, m in (("A", "C", stay.m2), ("C", "B", stay.m3), ("D", "C", stay.m4), ("D", "E", stay.m5)):
+            v_cg, v_rel = 0.5 * (J[a] + J[b]), J[b] - J[a]
+            M += m * (v_cg @ v_cg + v_rel @ v_rel / 12)
+    return M
 
 
 def test_smooth_step_starts_and_stops_at_rest():
@@ -24,32 +51,28 @@ def test_smooth_step_starts_and_stops_at_rest():
     assert np.allclose(d1, 0, atol=1e-9) and np.allclose(d2, 0, atol=1e-4)
 
 
-def test_strut_and_wheel_only_closed_form():
-    """m2..m5 = 0: I_O Theta1'' = M_g - F b sin(psi), I_O = m1 L1^2 / 3 + m_wheel L1^2, with
-    Theta1(t) from inverting the prescribed actuator length (brentq) and Theta1'' by central
-    differences: independent of Exudyn and of mlg's force system."""
-    p = GearParams().replace(m2=0.0, m3=0.0, m4=0.0, m5=0.0)
-    T, act = 2.0, p.actuator
+def test_whole_gear_against_lagrange():
+    """The paper's gear, links included: with one coordinate, Lagrange's equation gives
+    F = F_qs - (M Theta1'' + M'(Theta1) Theta1'^2 / 2) / (b sin psi), M from mlg's kinematics and the
+    links' slender-rod inertias, F_qs mlg's quasi-static force. Exudyn agrees to its second-order
+    integration error (2.7e-3 of the peak at 1000 steps, 7.4e-4 at 2000) while the inertial part is
+    5.8 times the peak."""
+    p, T = GearParams(), 2.0
+    act = p.actuator
     r = simulate(p, T, steps=1000)
-    assert r.ok, r.message
-    L0, L1 = actuator_length(DEFAULT_START, act.a, act.b, act.psi_d), actuator_length(0.0, act.a, act.b, act.psi_d)
-
-    def theta(t):
-        L = L0 + (L1 - L0) * smooth_step(t / T)
-        return brentq(lambda th: actuator_length(th, act.a, act.b, act.psi_d) - L, -0.1, math.pi / 2, xtol=1e-15)
-
-    I_O = p.m1 * p.L1**2 / 3 + p.m_wheel * p.L1**2
-    h = 1e-4 * T
-    idx = range(START_UP, len(r.time) - 1, 20)  # past the integrator's start-up
-    for i in idx:
+    theta = prescribed_theta(p, T)
+    h, d = 1e-4 * T, 1e-5
+    for i in range(START_UP, len(r.time) - 1, 40):
         t = r.time[i]
         th = theta(t)
-        assert r.theta1[i] == pytest.approx(th, abs=1e-9)
+        assert r.theta1[i] == pytest.approx(th, abs=1e-9)  # the motion is the prescribed one
+        w = (theta(t + h) - theta(t - h)) / (2 * h)
         acc = (theta(t + h) - 2 * th + theta(t - h)) / h**2
-        closed = (p.gravity_moment_peak * math.cos(th) - I_O * acc) / actuator_lever(th, act.a, act.b, act.psi_d)
-        assert abs(r.force_dynamic[i] - closed) < 3e-3 * r.peak_force  # second order: 8e-4 at 1000 steps
-    # inertia matters at this speed: the closed form is far from the quasi-static force
-    assert r.max_rel > 1.0
+        dM = (generalized_mass(p, th + d) - generalized_mass(p, th - d)) / (2 * d)
+        F_qs = equilibrium_batch(p, np.array([th])).actuator_force[0]
+        F = F_qs - (generalized_mass(p, th) * acc + 0.5 * dM * w**2) / actuator_lever(th, act.a, act.b, act.psi_d)
+        assert abs(r.force_dynamic[i] - F) < 4e-3 * r.peak_force
+    assert r.max_rel > 5.0
 
 
 def test_difference_scales_as_one_over_T_squared():
