@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>mlg_msgs</name>
-  <version>0.2.0</version>
+  <version>0.3.0</version>
   <description>
     Messages, services and actions of mlg, the quasi-static analysis of an aircraft main
     landing gear: gear parameters and equilibrium states, branch points, folds and branch

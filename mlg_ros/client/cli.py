@@ -7,9 +7,12 @@ this edge, SI otherwise); they are sent as overrides of the node's defaults, exc
 writes it) is sent as the request's ``gear_toml``, so gears with several sidestays work.
 
 Output: one JSON object, the response (``solve``) or the result (``sweep``) as in the message
-definitions (SI units, radians; NaN as null), plus ``status`` for sweeps. Exit status: 0 success;
-1 the solve failed / the sweep did not succeed (message in the JSON); 2 bad arguments; 3 the node
-was not reachable, did not answer in time, or went away during a sweep.
+definitions (SI units, radians; NaN as null), plus ``status`` for sweeps. A sweep's result holds
+the summaries and folds; ``--points N`` asks for the first N points too (every point is on the
+node's topic and in its bag). Exit status: 0 success; 1 the solve failed / the sweep did not
+succeed, was rejected, or was aborted because the node shut down (``interrupted`` true; message in
+the JSON); 2 bad arguments; 3 the node was not reachable, did not answer in time, or went away
+during a sweep without sending its result.
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ def cmd_call_solve(args) -> int:
 
     request = convert.solve_request(params, math.radians(args.theta1), mode, args.force or 0.0,
                                     send_gear=bool(getattr(args, "gear", None)))  # fmt: skip
+    request.other_roots = bool(args.other_roots)
     try:
         with RosClient("mlg_call_solve") as client:
             response = client.solve(request, args.service, args.timeout)
@@ -95,6 +99,7 @@ def cmd_call_sweep(args) -> int:
     from mlg_ros.client.client import NodeUnavailable, RosClient
 
     goal = convert.sweep_goal(spec, send_gear=bool(getattr(args, "gear", None)))
+    goal.result_points = args.points
 
     def on_feedback(fb):
         if args.feedback:
@@ -111,11 +116,12 @@ def cmd_call_sweep(args) -> int:
         return _error(str(exc), EXIT_UNAVAILABLE)
     if not accepted:
         _print({"accepted": False, "status": status, "success": False,
-                "message": "goal rejected (too many sweeps running, or the node is shutting down)"})  # fmt: skip
+                "message": "goal rejected (too many sweeps running, more than goal.max_points points, or the node "
+                           "is shutting down; the node's log says which)"})  # fmt: skip
         return EXIT_FAIL
     out = {"accepted": True, "status": status, **convert.message_to_dict(result)}
     if args.no_points:
-        out["n_points"] = len(out.pop("points"))
+        out.pop("points")
     _print(out)
     return EXIT_OK if result.success and status == "succeeded" else EXIT_FAIL
 
@@ -146,7 +152,9 @@ def register(sub):
     wp.add_argument("--timeout", type=float, default=600.0, help="seconds to wait for the result (default 600)")
     wp.add_argument("--feedback", action="store_true", help="print each feedback message (JSON) on stderr")
     wp.add_argument("--cancel-after", type=int, metavar="N", help="cancel the goal once N points are done")
-    wp.add_argument("--no-points", action="store_true", help="leave the points out of the output (n_points instead)")
+    wp.add_argument("--points", type=int, default=0, metavar="N",
+                    help="the result carries the first N points (at most 10000; default 0: summaries and folds)")
+    wp.add_argument("--no-points", action="store_true", help="leave the points list out of the output (n_points stays)")
     wp.add_argument("--json", action="store_true", help="accepted for symmetry: output is always JSON")
     wp.set_defaults(func=cmd_call_sweep)
 

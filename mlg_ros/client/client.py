@@ -19,8 +19,8 @@ from rclpy.executors import SingleThreadedExecutor
 from mlg_msgs.action import Sweep
 from mlg_msgs.srv import SolveEquilibrium
 
-from mlg_ros.nodes.solver_node import SERVICE_NAME
-from mlg_ros.nodes.sweep_node import ACTION_NAME
+from mlg_ros.nodes.solver_node import SERVICE_NAME, SERVICE_QOS
+from mlg_ros.nodes.sweep_node import ACTION_NAME, ACTION_SERVICE_QOS, FEEDBACK_QOS
 
 STATUS_NAMES = {
     GoalStatus.STATUS_SUCCEEDED: "succeeded",
@@ -31,6 +31,36 @@ STATUS_NAMES = {
 
 
 SERVER_GONE_GRACE = 3.0  # [s] an action server missing from the graph this long has gone away
+
+
+FEEDBACK_GRACE = 5.0  # [s] to wait after a result for the feedback still on its way
+
+
+class SweepActionClient(ActionClient):
+    """The Sweep action's client with the server's queue depths (one feedback message per point).
+
+    The result and the feedback travel on different channels, so the result can arrive while the
+    last feedback messages are still queued in the client's (reliable) feedback reader; rclpy's
+    ActionClient forgets a goal's feedback callback when its result arrives and then drops them.
+    This client keeps the callback until :meth:`forget_feedback`, so every feedback message reaches
+    it (``RosClient.sweep`` waits for the feedback of ``result.n_points`` points, bounded)."""
+
+    def __init__(self, node, action: str = ACTION_NAME):
+        super().__init__(node, Sweep, action, feedback_sub_qos_profile=FEEDBACK_QOS,
+                         goal_service_qos_profile=ACTION_SERVICE_QOS, result_service_qos_profile=ACTION_SERVICE_QOS,
+                         cancel_service_qos_profile=ACTION_SERVICE_QOS)  # fmt: skip
+
+    def _remove_pending_result_request(self, future):  # rclpy's hook: keep the feedback callbacks
+        kept = dict(self._feedback_callbacks)
+        super()._remove_pending_result_request(future)
+        self._feedback_callbacks.update(kept)
+
+    def forget_feedback(self, goal_handle) -> None:
+        self._feedback_callbacks.pop(bytes(goal_handle.goal_id.uuid), None)
+
+
+def sweep_action_client(node, action: str = ACTION_NAME) -> SweepActionClient:
+    return SweepActionClient(node, action)
 
 
 class NodeUnavailable(RuntimeError):
@@ -80,7 +110,7 @@ class RosClient:
     def solve_client(self, service: str = SERVICE_NAME):
         key = ("srv", service)
         if key not in self._clients:
-            self._clients[key] = self.node.create_client(SolveEquilibrium, service)
+            self._clients[key] = self.node.create_client(SolveEquilibrium, service, qos_profile=SERVICE_QOS)
         return self._clients[key]
 
     def wait_for_solver(self, service: str = SERVICE_NAME, timeout: float = 10.0):
@@ -104,7 +134,7 @@ class RosClient:
     def sweep_client(self, action: str = ACTION_NAME):
         key = ("action", action)
         if key not in self._clients:
-            self._clients[key] = ActionClient(self.node, Sweep, action)
+            self._clients[key] = sweep_action_client(self.node, action)
         return self._clients[key]
 
     def sweep(self, goal, action: str = ACTION_NAME, *, timeout: float = 600.0, discovery_timeout: float = 10.0,
@@ -119,9 +149,10 @@ class RosClient:
         if not client.wait_for_server(timeout_sec=discovery_timeout):
             raise NodeUnavailable(f"action {action!r} not available after {discovery_timeout:g} s (is sweep_node "
                                   "running with the same ROS_DOMAIN_ID and RMW?)")  # fmt: skip
-        state = {"cancel": False}
+        state = {"cancel": False, "points_done": 0}
 
         def feedback(msg):
+            state["points_done"] = max(state["points_done"], msg.feedback.points_done)
             if on_feedback is not None:
                 on_feedback(msg.feedback)
             if cancel_when is not None and cancel_when(msg.feedback):
@@ -158,4 +189,8 @@ class RosClient:
             self.spin_until(result, cancel_timeout)
             raise
         response = result.result()
+        grace = time.monotonic() + FEEDBACK_GRACE  # the feedback of the last points may still be queued
+        while state["points_done"] < response.result.n_points and time.monotonic() < grace:
+            self.executor.spin_once(timeout_sec=0.05)
+        client.forget_feedback(handle)
         return True, STATUS_NAMES.get(response.status, str(response.status)), response.result

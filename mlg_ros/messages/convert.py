@@ -36,6 +36,7 @@ from mlg_solver.analysis.metrics import DEFAULT_START, PEAK_FOLD_MAXIMUM, PEAK_R
 from mlg_solver.gears.params import AssemblyError, GearParams, ParameterError, Sidestay, apply_overrides, finite_number
 
 from mlg_ros.messages import aliases
+from mlg_ros.messages.bounds import check_bounds, check_overrides_size
 
 from mlg_ros.nodes.compute import MAX_STAYS, GearStateData, SweepBranchEnd, SweepFold, SweepKind, SweepPoint, SweepSpec, Unlock
 
@@ -144,7 +145,9 @@ def params_from_fields(
     unlock_force: float | None = None,
     other_lock_knee: bool | None = None,
 ) -> GearParams:
-    """Resolve the parameter fields of a request against ``base`` (see the module docstring)."""
+    """Resolve the parameter fields of a request against ``base`` (see the module docstring); the
+    result is within :mod:`mlg_ros.messages.bounds`."""
+    check_overrides_size(override_names, override_values)
     names = list(override_names)
     values = list(override_values)
     if len(names) != len(values):
@@ -177,7 +180,7 @@ def params_from_fields(
         for other in [n for n in named if n not in seen.values() and _same(n, r, base)]:
             del named[other]
         named[name] = (value != 0.0) if r.name in aliases.FLAG_NAMES else value
-    return apply_named(base, named)
+    return check_bounds(apply_named(base, named))
 
 
 def _same(name: str, r, base: GearParams) -> bool:
@@ -267,7 +270,8 @@ def gear_parameter_table(base: GearParams | None = None) -> list[RosParameter]:
 
 
 def gear_params_from_ros(values: dict, prefix: str = "") -> GearParams:
-    """GearParams from node parameter values ``{name: value}`` (names as in gear_parameter_table)."""
+    """GearParams from node parameter values ``{name: value}`` (names as in gear_parameter_table),
+    within :mod:`mlg_ros.messages.bounds`."""
     named = {}
     for name, value in values.items():
         if name in POINT_AXES:
@@ -279,7 +283,7 @@ def gear_params_from_ros(values: dict, prefix: str = "") -> GearParams:
                 named[f"{name}.{axis}"] = v
         else:
             named[name] = value
-    return apply_named(GearParams(), named, prefix=prefix)
+    return check_bounds(apply_named(GearParams(), named, prefix=prefix), prefix)
 
 
 # --- messages out -----------------------------------------------------------------------------

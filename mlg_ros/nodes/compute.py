@@ -31,7 +31,7 @@ import numpy as np
 from mlg_solver.numerics.continuation import BranchPoint as _EnginePoint
 from mlg_solver.numerics.continuation import FoldPoint as _EngineFold
 from mlg_solver.numerics.continuation import StopInfo as _EngineStop
-from mlg_solver.analysis.equilibrium import Equilibrium, solve
+from mlg_solver.analysis.equilibrium import Equilibrium, Reason, solve
 from mlg_solver.gears.kinematics import P, kinematics, stay_views
 from mlg_solver.gears.layout import BRANCH, IDX, VariablesView, layout_for
 from mlg_solver.analysis.metrics import DEFAULT_START, Metrics, metrics_from_curve
@@ -129,14 +129,31 @@ def state_of_equilibrium(eq: Equilibrium) -> GearStateData:
 
 
 def solve_equilibrium(params: GearParams, theta1: float, *, mode: str = "theta", actuator_force=None,
-                      tol: float = 1e-10, max_iter: int = 30) -> tuple[Equilibrium, GearStateData]:  # fmt: skip
+                      tol: float = 1e-10, max_iter: int = 30,
+                      other_roots: bool = False) -> tuple[Equilibrium, GearStateData]:  # fmt: skip
     """:func:`mlg_solver.analysis.equilibrium.solve` and the state of its result (ParameterError on bad input).
 
     Floating-point warnings (overflow in the kinematics of absurd geometries, say) are silenced:
     such inputs end as a ParameterError or a failed result with its reason, not as log noise."""
     with np.errstate(all="ignore"):
-        eq = solve(params, theta1, mode=mode, actuator_force=actuator_force, tol=tol, max_iter=max_iter)
+        eq = solve(params, theta1, mode=mode, actuator_force=actuator_force, tol=tol, max_iter=max_iter,
+                   other_roots=other_roots)  # fmt: skip
         return eq, state_of_equilibrium(eq)
+
+
+def honest_outcome(eq: Equilibrium, state: GearStateData) -> tuple[bool, str]:
+    """(success, message) of a solve as a node reports it: success only if the solve converged
+    (scaled residual within tolerance, every variable finite: :func:`solve`) and every number of
+    the reported state (joints, normal, forces, unknowns, SI residual) is finite too."""
+    if not eq.converged:
+        return False, f"{eq.reason.value}: {eq.message}"
+    numbers = [state.theta1, *state.link_angles, *state.sidestay_normal, state.actuator_force,
+               state.actuator_length, state.unlock_force, *state.state_values, state.residual_norm,
+               *(x for xyz in state.all_joints.values() for x in xyz)]  # fmt: skip
+    bad = sum(1 for x in numbers if not math.isfinite(x))
+    if bad:
+        return False, f"{Reason.NEWTON_FAILED.value}: not a valid solution: {bad} non-finite numbers in the state"
+    return True, eq.message
 
 
 # --------------------------------------------------------------------------------------------

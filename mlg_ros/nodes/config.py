@@ -1,9 +1,15 @@
-"""Node parameters: declared once, with descriptors, read into one frozen config object.
+"""Node parameters: declared once, read-only, with descriptors, read into one frozen config object.
 
-:class:`FrozenParameters` declares a node's parameters from a list of :class:`ParameterSpec`,
-builds the node's config object from their values (raising at construction if they are
-invalid), validates every later change in a set-parameters callback (which returns the reason
-when a value is rejected) and rebuilds the config after each accepted change. Callbacks read
+:class:`FrozenParameters` declares a node's parameters from a list of :class:`ParameterSpec` and
+builds the node's config object from their values once, at start. Every parameter is read-only
+(``ParameterDescriptor.read_only``): where files go, limits, tolerances and the served gear are
+fixed when the node starts, and no peer on the DDS domain can change them for every other client
+(a client changes its own request, never the node). Ranges are in the descriptors
+(``floating_point_range`` / ``integer_range``), so a start value outside them is refused by rclpy
+with the range in the reason; values the ranges cannot express (a whole gear that does not
+assemble, an empty bag directory) are refused by the config's builder with a ValueError naming the
+parameter. Set them at start with ``-p name:=value`` or ``--params-file`` (the shipped
+``mlg_ros/config/mlg.yaml`` lists every parameter with its range and meaning). Callbacks read
 ``params.config``: one immutable object, never individual parameters.
 
 Parameter names are namespaced: ``gear.*`` (the default gear, names as in mlg_msgs/GearParameters:
@@ -17,9 +23,9 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from mlg_ros.messages import convert
+from mlg_ros.messages import aliases, bounds, convert
 
 GEAR_PREFIX = "gear."
 
@@ -34,7 +40,7 @@ class ParameterSpec:
     int_range: tuple | None = None
 
     def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(name=self.name, description=self.description,
+        d = ParameterDescriptor(name=self.name, description=self.description, read_only=True,
                                 additional_constraints=self.constraints)  # fmt: skip
         if self.float_range is not None:
             d.floating_point_range = [FloatingPointRange(from_value=float(self.float_range[0]),
@@ -44,13 +50,19 @@ class ParameterSpec:
         return d
 
 
+def _gear_spec(row) -> ParameterSpec:
+    b = bounds.bound(aliases.ALIASES.get(row.name, row.name.split(".")[-1]))
+    scalar = not isinstance(row.default, list)
+    text = "the gear is validated as a whole (mlg_solver.gears.params)"
+    if b is not None and not scalar:
+        text = f"each value in {b.text()}; " + text
+    return ParameterSpec(GEAR_PREFIX + row.name, row.default, row.description, text,
+                         float_range=(b.lo, b.hi) if b is not None and scalar else None)  # fmt: skip
+
+
 def gear_parameter_specs() -> list[ParameterSpec]:
-    """``gear.*``: the node's default gear (requests change it with overrides)."""
-    return [
-        ParameterSpec(GEAR_PREFIX + row.name, row.default, row.description,
-                      "validated as a whole gear (mlg_solver.gears.params)")  # fmt: skip
-        for row in convert.gear_parameter_table()
-    ]
+    """``gear.*``: the node's default gear (read-only; requests change their own copy with overrides)."""
+    return [_gear_spec(row) for row in convert.gear_parameter_table()]
 
 
 def gear_from_values(values: dict):
@@ -73,32 +85,16 @@ def positive_int(name: str, value, lo: int = 1) -> int:
 
 
 class FrozenParameters:
-    """The parameters of ``node`` declared from ``specs`` and kept as ``build(values)``."""
+    """The read-only parameters of ``node`` declared from ``specs`` and kept as ``build(values)``.
+
+    Raises at construction if a start value is invalid: rclpy's InvalidParameterValueException
+    (outside a descriptor's range) or the builder's ValueError; the node then does not start."""
 
     def __init__(self, node, specs: list[ParameterSpec], build: Callable[[dict], object]):
-        self._node = node
         self._specs = list(specs)
-        self._build = build
         node.declare_parameters("", [(s.name, s.default, s.descriptor()) for s in self._specs])
-        self._config = build(self._values())  # invalid start-up values: the node does not start
-        node.add_on_set_parameters_callback(self._validate)
-        node.add_post_set_parameters_callback(self._apply)
+        self._config = build({s.name: node.get_parameter(s.name).value for s in self._specs})
 
     @property
     def config(self):
         return self._config
-
-    def _values(self, changes=()) -> dict:
-        values = {s.name: self._node.get_parameter(s.name).value for s in self._specs}
-        values.update({p.name: p.value for p in changes})
-        return values
-
-    def _validate(self, parameters) -> SetParametersResult:
-        try:
-            self._build(self._values(parameters))
-        except ValueError as exc:  # ParameterError is a ValueError
-            return SetParametersResult(successful=False, reason=f"rejected: {exc}")
-        return SetParametersResult(successful=True)
-
-    def _apply(self, parameters) -> None:
-        self._config = self._build(self._values())

@@ -8,11 +8,17 @@ computed, on topics relative to the node (``~/`` = ``/mlg_sweep/`` by default):
 
 ===================  ============================  =================================================
 ``~/branch_points``  mlg_msgs/msg/BranchPoint      every point, with the full GearState (reliable,
-                                                   volatile, keep last 1000)
+                                                   volatile, keep last 10000)
 ``~/folds``          mlg_msgs/msg/Fold             folds found on the branches (reliable,
-                                                   transient local, keep last 100)
-``~/summary``        mlg_msgs/msg/BranchSummary    one per branch (reliable, transient local, 100)
+                                                   transient local, keep last 1000)
+``~/summary``        mlg_msgs/msg/BranchSummary    one per branch (reliable, transient local, 1000)
 ===================  ============================  =================================================
+
+The action's result carries the summaries and folds, and the first ``goal.result_points`` points
+(at most :data:`MAX_RESULT_POINTS`; 0 by default): every point is on ``~/branch_points`` and in
+the bag, so a result stays small whatever the sweep. A goal is rejected before it is accepted when
+its size (branches x ``continuation.max_steps`` points) exceeds ``goal.max_points``. Feedback is
+reliable with a depth of :data:`FEEDBACK_QOS_DEPTH` (clients: the same depth on their side).
 
 Every run is recorded to the bag ``<bag_directory>/<run_id>/`` (``<run_id>.mcap`` and rosbag2's
 ``metadata.yaml``; run_id = UTC start time + kind, e.g. ``20261214T071502.123456Z_branch``) by
@@ -25,19 +31,28 @@ Goals may send a whole gear (``gear_toml``) or stays 2..N (``sidestays[]``): gea
 A run ended by cancellation, an exception, SIGINT or SIGTERM closes its file (valid, with
 footer); after SIGKILL the file lacks its footer but holds every point computed more than
 ``recorder.flush_period`` (0.5 s) before the kill, and ``mlg bag recover`` completes it.
+SIGINT and SIGTERM (handled by :func:`main`) first stop the running sweeps between two
+continuation steps and abort their goals with ``result.interrupted = true`` and a message that
+says so, keep spinning until the results are sent (bounded by :data:`SHUTDOWN_TIMEOUT`), then
+close the bags and exit 0. The bag directory is resolved to an absolute path when the node starts
+and every bag path is checked to lie inside it.
 
-Parameters: ``gear.*`` (default gear, as for solver_node), ``bag_directory`` (default ``bags``,
-relative to the working directory), ``record`` (default true), ``recorder.flush_period`` [s],
+Parameters, all read-only (``mlg_ros/config/mlg.yaml`` lists them with ranges): ``gear.*``
+(default gear, as for solver_node), ``bag_directory`` (default ``bags``, relative to the working
+directory at start), ``record`` (default true), ``recorder.flush_period`` [s],
 ``recorder.chunk_size`` [bytes], ``continuation.ds_max``, ``continuation.max_steps``,
-``family.max_members``, ``max_concurrent_goals`` (goals beyond it are rejected).
+``family.max_members``, ``goal.max_points``, ``max_concurrent_goals`` (goals beyond it are
+rejected).
 
-Run with ``ros2 run mlg_ros sweep_node`` or ``mlg-sweep-node``.
+Run with ``ros2 run mlg_ros sweep_node`` or ``mlg-sweep-node`` (``--loopback`` first: DDS on
+127.0.0.1 only, see :mod:`mlg_ros.config`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import signal
 import sys
 import threading
 import time
@@ -48,7 +63,9 @@ from pathlib import Path
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -56,6 +73,7 @@ from rclpy.serialization import serialize_message
 from mlg_msgs.action import Sweep
 from mlg_msgs.msg import BranchPoint, BranchSummary, Fold
 
+from mlg_ros import config as ros_config
 from mlg_ros.nodes import compute
 from mlg_ros.messages import convert
 from mlg_solver.gears.gearfile import gear_to_toml
@@ -67,16 +85,31 @@ ACTION_NAME = "sweep"
 POINTS_TOPIC = "~/branch_points"
 FOLDS_TOPIC = "~/folds"
 SUMMARY_TOPIC = "~/summary"
+# Depths (docs/ros_interface.md): a reliable KEEP_LAST writer drops a sample a reader has not yet
+# acknowledged once `depth` newer ones were written, and a reader drops samples its application
+# has not taken; both sides use these depths. Points come at up to ~2000/s during a sweep:
+# 10000 is seconds of slack for a slow subscriber. Folds and summaries are few per branch.
 POINTS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
 )  # fmt: skip
 EVENTS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL, liveliness=LivelinessPolicy.AUTOMATIC,
 )  # fmt: skip
+FEEDBACK_QOS_DEPTH = 10000  # one feedback message per point
+FEEDBACK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=FEEDBACK_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)  # fmt: skip
+ACTION_SERVICE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)  # fmt: skip
+MAX_RESULT_POINTS = 10000  # goal.result_points at most
 EXECUTOR_THREADS = 4
-SHUTDOWN_TIMEOUT = 30.0  # [s] to let running sweeps stop and close their bags
+SHUTDOWN_TIMEOUT = 30.0  # [s] to let running sweeps stop, send their results and close their bags
+RESULT_LINGER = 1.0  # [s] of spinning after the last result at shutdown, for it to reach the client
 
 
 @dataclass(frozen=True)
@@ -89,20 +122,25 @@ class SweepConfig:
     ds_max: float
     max_steps: int
     max_members: int
+    max_points: int
     max_concurrent_goals: int
 
 
 SWEEP_PARAMETERS = gear_parameter_specs() + [
-    ParameterSpec("bag_directory", "bags", "directory of the MCAP bags, one per run (relative: to the working dir)"),
-    ParameterSpec("record", True, "record every run to the bag <bag_directory>/<run_id>/"),
-    ParameterSpec("recorder.flush_period", 0.5, "longest time a recorded message stays in memory [s]", "> 0",
-                  float_range=(0.01, 60.0)),  # fmt: skip
-    ParameterSpec("recorder.chunk_size", 64 * 1024, "MCAP chunk size [bytes]", ">= 1024", int_range=(1024, 1 << 30)),
-    ParameterSpec("continuation.ds_max", 0.05, "largest scaled continuation step (mlg branch --ds-max)", "> 0"),
-    ParameterSpec("continuation.max_steps", 2000, "continuation step budget per branch", ">= 1", int_range=(1, 10**6)),
-    ParameterSpec("family.max_members", compute.MAX_FAMILY_MEMBERS, "most branches in one family goal", ">= 1",
-                  int_range=(1, 10**5)),  # fmt: skip
-    ParameterSpec("max_concurrent_goals", 2, "sweeps running at once; more goals are rejected", "1..2",
+    ParameterSpec("bag_directory", "bags", "directory of the bags, one per run (relative: to the working "
+                  "directory at start; fixed then)", "a non-empty path"),  # fmt: skip
+    ParameterSpec("record", True, "record every run to the bag <bag_directory>/<run_id>/", "true or false"),
+    ParameterSpec("recorder.flush_period", 0.5, "longest time a recorded message stays in memory [s]",
+                  float_range=(0.01, 0.5)),  # fmt: skip
+    ParameterSpec("recorder.chunk_size", 64 * 1024, "MCAP chunk size [bytes]", int_range=(1024, 64 << 20)),
+    ParameterSpec("continuation.ds_max", 0.05, "largest scaled continuation step (mlg branch --ds-max)",
+                  float_range=(1e-4, 1.0)),  # fmt: skip
+    ParameterSpec("continuation.max_steps", 2000, "continuation step budget per branch", int_range=(1, 20000)),
+    ParameterSpec("family.max_members", compute.MAX_FAMILY_MEMBERS, "most branches in one family goal",
+                  int_range=(1, compute.MAX_FAMILY_MEMBERS)),  # fmt: skip
+    ParameterSpec("goal.max_points", 500_000, "largest goal accepted: branches x continuation.max_steps points",
+                  int_range=(1, 5_000_000)),  # fmt: skip
+    ParameterSpec("max_concurrent_goals", 2, "sweeps running at once; more goals are rejected",
                   int_range=(1, EXECUTOR_THREADS - 2)),  # fmt: skip
 ]
 
@@ -111,6 +149,7 @@ def _build_config(values: dict) -> SweepConfig:
     directory = str(values["bag_directory"])
     if not directory.strip():
         raise ValueError("bag_directory: must not be empty")
+    directory = str(Path(directory).expanduser().resolve())  # fixed at start, whatever the cwd later
     threads = positive_int("max_concurrent_goals", values["max_concurrent_goals"])
     if threads > EXECUTOR_THREADS - 2:
         raise ValueError(f"max_concurrent_goals: at most {EXECUTOR_THREADS - 2} (executor threads), got {threads}")
@@ -123,8 +162,18 @@ def _build_config(values: dict) -> SweepConfig:
         ds_max=positive("continuation.ds_max", values["continuation.ds_max"]),
         max_steps=positive_int("continuation.max_steps", values["continuation.max_steps"]),
         max_members=positive_int("family.max_members", values["family.max_members"]),
+        max_points=positive_int("goal.max_points", values["goal.max_points"]),
         max_concurrent_goals=threads,
     )
+
+
+def bag_path_inside(directory: str, run_id: str) -> Path:
+    """``<directory>/<run_id>``, checked to lie inside ``directory`` (ValueError otherwise)."""
+    root = Path(directory).resolve()
+    path = (root / run_id).resolve()
+    if path.parent != root:
+        raise ValueError(f"bag path {str(path)!r} is not directly inside bag_directory {str(root)!r}")
+    return path
 
 
 def make_run_id(kind: compute.SweepKind, now: datetime | None = None) -> str:
@@ -141,6 +190,9 @@ class _Run:
         self.spec = spec
         self.run_id = run_id
         self.recorder = recorder
+        self.result_points = int(goal_handle.request.result_points)  # the first ones go into the result
+        self.n_points = 0
+        self.last_point: BranchPoint | None = None
         self.points: list[BranchPoint] = []
         self.folds: list[Fold] = []
         self.summaries: list[BranchSummary] = []
@@ -180,7 +232,10 @@ class _Run:
                 self._branch_params[event.branch] = event.params
             msg = convert.branch_point_msg(event, self.branch_id(event.branch), now)
             self._output(node.points_publisher, msg, now)
-            self.points.append(msg)
+            self.n_points += 1
+            self.last_point = msg
+            if len(self.points) < self.result_points:
+                self.points.append(msg)
             self.feedback("fold curve" if self.spec.kind is compute.SweepKind.FOLD_CURVE else "continuation",
                           msg.theta1, event.parameter_value)  # fmt: skip
         elif isinstance(event, compute.SweepFold):
@@ -198,9 +253,9 @@ class _Run:
             self.feedback(event.phase, math.nan, math.nan)
 
     def feedback(self, phase: str, theta1: float, parameter: float) -> None:
-        fb = Sweep.Feedback(points_done=len(self.points), branches_done=self.branches_done,
+        fb = Sweep.Feedback(points_done=self.n_points, branches_done=self.branches_done,
                             branches_total=self.branches_total, phase=phase)  # fmt: skip
-        last = self.points[-1] if self.points else None
+        last = self.last_point
         fb.current_theta1 = float(theta1) if math.isfinite(theta1) else (last.theta1 if last else math.nan)
         fb.current_parameter = float(parameter) if math.isfinite(parameter) else \
             (last.parameter_value if last else math.nan)  # fmt: skip
@@ -223,7 +278,9 @@ class SweepNode(Node):
         self.summary_publisher = self.create_publisher(BranchSummary, SUMMARY_TOPIC, EVENTS_QOS)
         self._action = ActionServer(
             self, Sweep, ACTION_NAME, execute_callback=self._execute, goal_callback=self._on_goal,
-            cancel_callback=self._on_cancel, callback_group=self._group,
+            cancel_callback=self._on_cancel, callback_group=self._group, feedback_pub_qos_profile=FEEDBACK_QOS,
+            goal_service_qos_profile=ACTION_SERVICE_QOS, result_service_qos_profile=ACTION_SERVICE_QOS,
+            cancel_service_qos_profile=ACTION_SERVICE_QOS,
         )  # fmt: skip
         self.get_logger().info(
             f"action {self.resolve_topic_name(ACTION_NAME)}; topics {self.points_publisher.topic_name}, "
@@ -248,7 +305,29 @@ class SweepNode(Node):
         ]
 
     # -- action callbacks ------------------------------------------------------------------
+    def goal_size_error(self, goal) -> str:
+        """Why ``goal`` is too large to accept ("" if it is not): more points than
+        ``goal.max_points`` (branches x continuation.max_steps) or result_points beyond
+        MAX_RESULT_POINTS. An otherwise invalid goal is accepted and aborted with its reason."""
+        config = self.config
+        if goal.result_points > MAX_RESULT_POINTS:
+            return f"result_points = {goal.result_points}: at most {MAX_RESULT_POINTS} are allowed"
+        try:
+            spec = convert.sweep_spec(config.gear, goal, ds_max=config.ds_max, max_steps=config.max_steps,
+                                      max_members=config.max_members)  # fmt: skip
+        except compute.ParameterError:
+            return ""
+        size = spec.branches_total() * spec.max_steps
+        if size > config.max_points:
+            return (f"{spec.branches_total()} branches x {spec.max_steps} steps = {size} points: more than "
+                    f"goal.max_points = {config.max_points}")  # fmt: skip
+        return ""
+
     def _on_goal(self, goal_request) -> GoalResponse:
+        too_large = self.goal_size_error(goal_request)
+        if too_large:
+            self.get_logger().warning(f"goal rejected: {too_large}")
+            return GoalResponse.REJECT
         with self._lock:
             if self.stopping or self._active >= self.config.max_concurrent_goals:
                 self.get_logger().warning(
@@ -285,7 +364,7 @@ class SweepNode(Node):
         recorder = None
         try:
             if config.record:
-                path = Path(config.bag_directory) / run_id  # the run directory: <run_id>.mcap, metadata.yaml
+                path = bag_path_inside(config.bag_directory, run_id)  # <run_id>.mcap, metadata.yaml
                 recorder = BagRecorder(
                     path, self.topics(), self._run_metadata(run_id, spec, goal_handle.request),
                     custom_data={"mlg_run_id": run_id, "mlg_kind": spec.kind.value},
@@ -319,13 +398,15 @@ class SweepNode(Node):
         if outcome is None:
             convert.gear_parameters_msg(spec.params, result.parameters)
         result.points = run.points
+        result.n_points = run.n_points
         result.folds = run.folds
         result.summaries = run.summaries
         end = "succeed" if result.success else "abort"
         if outcome is not None and outcome.reason == "cancelled":
-            end = "canceled" if goal_handle.is_cancel_requested else "abort"
+            end = "canceled" if goal_handle.is_cancel_requested and not self.stopping else "abort"
             if self.stopping:
-                result.message += " (node shutting down)"
+                result.interrupted = True
+                result.message = f"aborted: node shutting down; {result.message}"
         self.get_logger().info(f"run {run_id}: {end}: {result.message}")
         return self._finish(goal_handle, result, end)
 
@@ -374,6 +455,10 @@ class SweepNode(Node):
         }
 
     # -- shutdown --------------------------------------------------------------------------
+    def active_runs(self) -> int:
+        with self._lock:
+            return self._active
+
     def stop_runs(self, timeout: float = SHUTDOWN_TIMEOUT) -> bool:
         """Ask running sweeps to stop and wait (bounded) until their bags are closed."""
         self._stopping.set()
@@ -393,18 +478,41 @@ class SweepNode(Node):
         return super().destroy_node()
 
 
+def spin_until_signalled(executor, node: SweepNode, signals=(signal.SIGINT, signal.SIGTERM)) -> None:
+    """Spin until SIGINT or SIGTERM, then shut down in order: no new goals, running sweeps stop and
+    abort with ``interrupted`` (results sent while spinning on), bags closed; at most
+    SHUTDOWN_TIMEOUT, then RESULT_LINGER more seconds for the last results to reach the clients."""
+    received = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: received.set()) for sig in signals}
+    try:
+        while not received.is_set() and executor.context.ok():
+            executor.spin_once(timeout_sec=0.1)
+        node.get_logger().info("signal received: stopping the running sweeps")
+        node._stopping.set()
+        deadline = time.monotonic() + SHUTDOWN_TIMEOUT
+        while node.active_runs() and time.monotonic() < deadline and executor.context.ok():
+            executor.spin_once(timeout_sec=0.05)
+        linger = time.monotonic() + RESULT_LINGER
+        while time.monotonic() < linger and executor.context.ok():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    args = ros_config.take_loopback_flag(sys.argv if args is None else args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)  # SIGINT/SIGTERM: spin_until_signalled
     node = None
     executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
     try:
         node = SweepNode()
         executor.add_node(node)
-        executor.spin()
+        spin_until_signalled(executor, node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:  # invalid parameter values at start-up (ParameterError is one)
-        print(f"mlg_sweep: invalid parameter {exc}", file=sys.stderr)
+    except (ValueError, ParameterException) as exc:  # invalid start values (ParameterError is a ValueError)
+        print(f"mlg_sweep: invalid parameter: {exc}", file=sys.stderr)
         return 2
     finally:
         if node is not None:

@@ -1,6 +1,7 @@
 """Fixtures of the ROS tests (tests/ros): environment, private contexts, spinning executors.
 
-Every ROS test runs with Fast DDS, discovery on localhost, a random ROS_DOMAIN_ID per module,
+Every ROS test runs with Fast DDS restricted to the loopback interface by the shipped profile
+(mlg_ros/config/fastdds_loopback.xml: UDPv4 on 127.0.0.1 only), a random ROS_DOMAIN_ID per module,
 ROS_LOG_DIR inside the project (Makefile) or the test's tmp dir, and ROS_PYTHON_CHECK_FIELDS=1
 (set before any message module is imported, so that every message built checks its fields).
 """
@@ -22,10 +23,13 @@ from _ros_helpers import Clients, Spinner, add_client_entities  # noqa: E402
 
 @pytest.fixture(scope="session", autouse=True)
 def ros_environment(tmp_path_factory):
+    from mlg_ros.config import loopback_environment
+
     mp = pytest.MonkeyPatch()
-    mp.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    mp.delenv("ROS_LOCALHOST_ONLY", raising=False)
+    for name in ("ROS_LOCALHOST_ONLY", "FASTDDS_BUILTIN_TRANSPORTS"):
+        mp.delenv(name, raising=False)
+    for name, value in loopback_environment({}).items():
+        mp.setenv(name, value)
     mp.setenv("ROS_PYTHON_CHECK_FIELDS", "1")
     if not os.environ.get("ROS_LOG_DIR"):
         mp.setenv("ROS_LOG_DIR", str(tmp_path_factory.mktemp("ros_log")))
@@ -88,3 +92,19 @@ def inproc(ros_context, ros_namespace, tmp_path_factory):
     spinner = Spinner(ros_context, [solver, sweep, client], threads=6)
     yield env
     spinner.close()
+
+
+@pytest.fixture(scope="module")
+def solve_client(inproc):
+    """Blocking calls of the in-process solver's service (retried if the middleware drops one)."""
+    from _ros_helpers import call_retrying
+
+    assert inproc.solve_client.wait_for_service(timeout_sec=30.0), "service not discovered"
+    return lambda request: call_retrying(inproc.solve_client, request, 30.0, what="the service response")
+
+
+@pytest.fixture(scope="module")
+def sweep_client(inproc):
+    """The in-process sweep node's action client, its server discovered."""
+    assert inproc.action_client.wait_for_server(timeout_sec=30.0), "action server not discovered"
+    return inproc.action_client

@@ -23,7 +23,7 @@ pytest.importorskip("mcap_ros2")
 pytest.importorskip("rosbags")
 
 from _ros_helpers import (  # noqa: E402
-    NodeProcess, assert_same_equilibrium, call_retrying, mcap_ros2_messages, mlg_json, ros2_run_executable,
+    NodeProcess, assert_same_equilibrium, mcap_ros2_messages, mlg_json, ros2_run_executable,
     ros_subprocess_env, rosbags_messages, run_goal, same_point, wait_for,
 )  # fmt: skip
 from action_msgs.msg import GoalStatus  # noqa: E402
@@ -31,6 +31,7 @@ from mcap.reader import make_reader  # noqa: E402
 
 from mlg_msgs.action import Sweep  # noqa: E402
 from mlg_msgs.srv import SolveEquilibrium  # noqa: E402
+from mlg_ros.bags.layout import resolve_bag  # noqa: E402
 from mlg_ros.messages import convert  # noqa: E402
 from mlg_ros.nodes import compute  # noqa: E402
 from mlg_solver.gears.gearfile import gear_from_toml_text, gear_to_toml, load_gear  # noqa: E402
@@ -83,18 +84,6 @@ def test_mlg_call_solve_gear_equals_mlg_solve_gear(capsys, solver_process):
 
 
 # --- in-process ----------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def solve_client(inproc):
-    assert inproc.solve_client.wait_for_service(timeout_sec=TIMEOUT), "service not discovered"
-    return lambda request: call_retrying(inproc.solve_client, request, TIMEOUT, what="the service response")
-
-
-@pytest.fixture(scope="module")
-def sweep_client(inproc):
-    assert inproc.action_client.wait_for_server(timeout_sec=TIMEOUT), "action server not discovered"
-    return inproc.action_client
-
-
 def test_gear_toml_and_sidestays_requests_solve_the_dual_gear(solve_client):
     dual = load_gear(DUAL)
     eq, ref = compute.solve_equilibrium(dual, math.radians(40))
@@ -161,6 +150,7 @@ def test_dual_stay_sweep_bag_decodes_with_both_readers_and_carries_stay_2(inproc
     goal = convert.sweep_goal(compute.SweepSpec("branch", params=dual, theta1_from=1.2, theta1_to=1.0),
                               send_gear=True)  # fmt: skip
     assert goal.gear_toml and list(goal.override_names) == []
+    goal.result_points = 10000  # every point in the result too
     status, result, _ = run_goal(sweep_client, goal)
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
     assert len(result.points) > 3 and len(result.parameters.sidestays) == 1
@@ -173,10 +163,10 @@ def test_dual_stay_sweep_bag_decodes_with_both_readers_and_carries_stay_2(inproc
     summary = result.summaries[0]
     assert gear_from_toml_text(summary.gear_toml) == dual
 
-    path = result.bag_path
+    path = resolve_bag(result.bag_path).mcap  # bag_path: the run directory
     wait_for(lambda: Path(path).is_file(), TIMEOUT, "the bag")
     points_topic = inproc.points_topic
-    for decoded in (mcap_ros2_messages(path), rosbags_messages(path)):
+    for decoded in (mcap_ros2_messages(path), rosbags_messages(result.bag_path)):
         points = [m for t, m, _ in decoded if t == points_topic]
         assert len(points) == len(result.points)
         assert all(same_point(a, b) for a, b in zip(points, result.points))

@@ -17,7 +17,7 @@ pytest.importorskip("rclpy")
 pytest.importorskip("mlg_msgs")
 
 from _ros_helpers import (  # noqa: E402
-    assert_close, assert_same_equilibrium, call_retrying, mcap_ros2_messages, mlg_json, rosbags_messages, run_goal,
+    assert_close, assert_same_equilibrium, hostile_request, mcap_ros2_messages, mlg_json, rosbags_messages, run_goal,
     same_point, send_goal, wait_for, wait_future,
 )
 from action_msgs.msg import GoalStatus  # noqa: E402
@@ -29,23 +29,12 @@ from mlg_msgs.msg import ActuatorGeometry, Fold  # noqa: E402
 from mlg_msgs.srv import SolveEquilibrium  # noqa: E402
 from mlg_ros.bags.layout import resolve_bag  # noqa: E402
 from mlg_ros.nodes import compute  # noqa: E402
-from mlg_ros.messages import convert  # noqa: E402
 from mlg_solver.analysis.equilibrium import unlock_no_work_angle  # noqa: E402
 from mlg_solver.gears.params import GearParams  # noqa: E402
 
 TIMEOUT = 30.0
+ALL_POINTS = 10000  # goal.result_points: the result carries every point of these goals
 Req = SolveEquilibrium.Request
-
-
-@pytest.fixture(scope="module")
-def solve_client(inproc):
-    client = inproc.solve_client
-    assert client.wait_for_service(timeout_sec=TIMEOUT), "service not discovered"
-
-    def call(request):
-        return call_retrying(client, request, TIMEOUT, what="the service response")
-
-    return call
 
 
 @pytest.fixture(scope="module")
@@ -54,12 +43,6 @@ def live(inproc):
     for pub in (inproc.sweep.points_publisher, inproc.sweep.folds_publisher, inproc.sweep.summary_publisher):
         wait_for(lambda pub=pub: pub.get_subscription_count() >= 1, TIMEOUT, f"a subscriber on {pub.topic_name}")
     return inproc.received
-
-
-@pytest.fixture(scope="module")
-def sweep_client(inproc):
-    assert inproc.action_client.wait_for_server(timeout_sec=TIMEOUT), "action server not discovered"
-    return inproc.action_client
 
 
 # --- service -------------------------------------------------------------------------------------
@@ -89,29 +72,21 @@ def test_service_returns_the_numbers_of_mlg_solve(capsys, solve_client, cli_args
         assert response.parameters.actuator.b == 0.4 and response.parameters.m_wheel == 450.0
 
 
-def test_parameters_are_declared_validated_and_used(capsys, inproc, solve_client):
+def test_parameters_are_declared_read_only_and_used(capsys, inproc, solve_client):
     solver = inproc.solver
     assert solver.get_parameter("gear.l1").value == 2.9
     assert solver.get_parameter("gear.hardpoint_a").value == pytest.approx([0.61878433, 1.35897094, 0.25376302])
     assert "[m]" in solver.describe_parameter("gear.l1").description
     assert solver.get_parameter("newton.tolerance").value == 1e-10
-    result = solver.set_parameters([Parameter("gear.l1", value=-1.0)])[0]
-    assert not result.successful and "gear.l1" in result.reason
-    result = solver.set_parameters([Parameter("gear.hardpoint_a", value=[0.6, 1.3])])[0]
-    assert not result.successful and "gear.hardpoint_a" in result.reason
-    assert not solver.set_parameters([Parameter("newton.max_iterations", value=0)])[0].successful
+    for name, value in (("gear.l1", 3.0), ("gear.hardpoint_a", [0.6, 1.3, 0.2]), ("newton.max_iterations", 5)):
+        result = solver.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and "read-only" in result.reason and name in result.reason
     assert solver.config.gear.L1 == 2.9
-    try:
-        assert solver.set_parameters([Parameter("gear.m_wheel", value=450.0)])[0].successful
-        assert solver.config.gear.m_wheel == 450.0
-        ref = mlg_json(capsys, "solve", "--theta1", "40", "--set", "m_wheel=450")
-        assert_same_equilibrium(solve_client(Req(theta1=math.radians(40))), ref)
-    finally:
-        assert solver.set_parameters([Parameter("gear.m_wheel", value=400.0)])[0].successful
+    assert_same_equilibrium(solve_client(Req(theta1=math.radians(40))), mlg_json(capsys, "solve", "--theta1", "40"))
     sweep = inproc.sweep
     assert sweep.get_parameter("bag_directory").value == str(inproc.bags)
-    assert not sweep.set_parameters([Parameter("max_concurrent_goals", value=9)])[0].successful
-    assert not sweep.set_parameters([Parameter("recorder.flush_period", value=0.0)])[0].successful
+    assert sweep.config.bag_directory == str(inproc.bags.resolve())
+    assert not sweep.set_parameters([Parameter("max_concurrent_goals", value=1)])[0].successful
 
 
 EXPECTED_FAILURES = [
@@ -138,27 +113,6 @@ EXPECTED_FAILURES = [
 ]
 
 
-def _random_request(rng: random.Random) -> Req:
-    extremes = [0.0, -0.0, 1e-300, -1e-300, 1e300, -1e300, math.nan, math.inf, -math.inf, 1.0, -1.0, 0.5, 3.0]
-    names = list(convert.OVERRIDE_NAMES) + ["bogus", "", "l1.x", "actuator", "hardpoint_a"]
-
-    def value():
-        return rng.choice(extremes) if rng.random() < 0.5 else rng.uniform(-10, 10) * 10 ** rng.randint(-3, 6)
-
-    r = Req()
-    r.mode = rng.choice([0, 0, 0, 1, 2, 3, 255])
-    r.theta1 = value() if rng.random() < 0.3 else rng.uniform(-0.2, 1.7)
-    r.actuator_force = value()
-    r.unlock_force = value() if rng.random() < 0.3 else 0.0
-    r.actuator = ActuatorGeometry(**{k: value() for k in ("a", "b", "psi_d") if rng.random() < 0.2})
-    k = rng.randint(0, 4)
-    chosen = [rng.choice(names) for _ in range(k)]
-    r.override_names = chosen
-    r.override_values = [value() for _ in range(k if rng.random() < 0.95 else max(0, k - 1))]
-    r.other_lock_knee = rng.random() < 0.1
-    return r
-
-
 def test_bad_requests_get_messages_and_the_node_keeps_serving(capsys, inproc, solve_client):
     ref = mlg_json(capsys, "solve", "--theta1", "40")
     for fields, expected in EXPECTED_FAILURES:
@@ -168,7 +122,7 @@ def test_bad_requests_get_messages_and_the_node_keeps_serving(capsys, inproc, so
     rng = random.Random(20261214)
     failures = 0
     for _ in range(150):
-        response = solve_client(_random_request(rng))
+        response = solve_client(hostile_request(rng))
         assert isinstance(response.message, str) and response.message
         if not response.success:
             failures += 1
@@ -184,9 +138,10 @@ def test_bad_requests_get_messages_and_the_node_keeps_serving(capsys, inproc, so
 def test_branch_sweep_is_mlg_branch_streamed_and_recorded(capsys, inproc, live, sweep_client):
     ref = mlg_json(capsys, "branch")
     n_live = len(live["points"])
-    status, result, feedback = run_goal(sweep_client, Sweep.Goal())
+    status, result, feedback = run_goal(sweep_client, Sweep.Goal(result_points=ALL_POINTS))
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
     pts = result.points
+    assert result.n_points == len(pts)
     assert len(pts) == ref["n_points"] == len(ref["points"])
     for p, r in zip(pts, ref["points"]):
         assert_close(r["theta1_deg"], math.degrees(p.theta1))
@@ -234,7 +189,7 @@ def test_branch_sweep_is_mlg_branch_streamed_and_recorded(capsys, inproc, live, 
 
 def test_family_and_fold_curve_sweeps(capsys, inproc, sweep_client):
     goal = Sweep.Goal(kind=Sweep.Goal.KIND_FAMILY_PSI_D, parameter_from=math.radians(5), parameter_to=math.radians(15),
-                      parameter_step=math.radians(5))  # fmt: skip
+                      parameter_step=math.radians(5), result_points=ALL_POINTS)  # fmt: skip
     status, result, feedback = run_goal(sweep_client, goal)
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
     assert [s.parameter_value for s in result.summaries] == pytest.approx([math.radians(v) for v in (5, 10, 15)])
@@ -246,8 +201,8 @@ def test_family_and_fold_curve_sweeps(capsys, inproc, sweep_client):
     assert [p.actuator_force for p in member] == pytest.approx([r["actuator_force"] for r in ref["points"]], rel=1e-12)
 
     goal = Sweep.Goal(kind=Sweep.Goal.KIND_FOLD_CURVE, parameter_from=math.radians(6), parameter_to=math.radians(40),
-                      fold_parameter=Sweep.Goal.FOLD_PARAMETER_PSI_D,
-                      fold_kind=Sweep.Goal.FOLD_KIND_MAXIMUM)  # fmt: skip
+                      fold_parameter=Sweep.Goal.FOLD_PARAMETER_PSI_D, fold_kind=Sweep.Goal.FOLD_KIND_MAXIMUM,
+                      result_points=ALL_POINTS)  # fmt: skip
     status, result, _ = run_goal(sweep_client, goal)
     ref = mlg_json(capsys, "fold-curve", "--vary", "psi_d", "--from", "6", "--to", "40")
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
@@ -262,7 +217,7 @@ def test_family_and_fold_curve_sweeps(capsys, inproc, sweep_client):
 
 def test_cancel_stops_the_sweep_and_leaves_a_valid_bag(inproc, live, sweep_client):
     goal = Sweep.Goal(kind=Sweep.Goal.KIND_FAMILY_PSI_D, parameter_from=math.radians(1), parameter_to=math.radians(60),
-                      parameter_step=math.radians(1))  # 60 branches: far longer than the test  # fmt: skip
+                      parameter_step=math.radians(1), result_points=ALL_POINTS)  # 60 branches: longer than the test  # fmt: skip
     n_live = len(live["points"])
     handle = send_goal(sweep_client, goal)
     assert handle.accepted
@@ -297,7 +252,7 @@ def test_an_exception_in_a_run_aborts_it_and_closes_the_bag(inproc, sweep_client
         return real(spec, emit_then_fail, should_stop)
 
     monkeypatch.setattr(compute, "run_sweep", failing)
-    status, result, _ = run_goal(sweep_client, Sweep.Goal())
+    status, result, _ = run_goal(sweep_client, Sweep.Goal(result_points=ALL_POINTS))
     assert status == GoalStatus.STATUS_ABORTED and not result.success
     assert result.message == "internal error (RuntimeError): boom" and len(result.points) == 12
     with open(resolve_bag(result.bag_path).mcap, "rb") as f:
@@ -316,17 +271,14 @@ def test_bad_goals_are_aborted_with_the_field_and_busy_goals_rejected(inproc, sw
     status, result, _ = run_goal(sweep_client, bad)
     assert status == GoalStatus.STATUS_ABORTED and "l2" in result.message
     sweep = inproc.sweep
-    assert sweep.set_parameters([Parameter("max_concurrent_goals", value=1)])[0].successful
-    try:
-        long = Sweep.Goal(kind=Sweep.Goal.KIND_FAMILY_B, parameter_from=0.2, parameter_to=1.0, parameter_step=0.01)
-        first = send_goal(sweep_client, long)
-        assert first.accepted
-        wait_for(lambda: sweep._active >= 1, TIMEOUT, "the first goal to run")
-        second = send_goal(sweep_client, Sweep.Goal())
-        assert not second.accepted
-        wait_future(first.cancel_goal_async(), TIMEOUT, "the cancel response")
-        assert wait_future(first.get_result_async(), TIMEOUT, "the result").status == GoalStatus.STATUS_CANCELED
-    finally:
-        assert sweep.set_parameters([Parameter("max_concurrent_goals", value=2)])[0].successful
+    assert sweep.config.max_concurrent_goals == 2
+    long = Sweep.Goal(kind=Sweep.Goal.KIND_FAMILY_B, parameter_from=0.2, parameter_to=1.0, parameter_step=0.01)
+    running = [send_goal(sweep_client, long) for _ in range(2)]
+    assert all(h.accepted for h in running)
+    wait_for(lambda: sweep.active_runs() >= 2, TIMEOUT, "two goals to run")
+    assert not send_goal(sweep_client, Sweep.Goal()).accepted  # a third one while two run
+    for handle in running:
+        wait_future(handle.cancel_goal_async(), TIMEOUT, "the cancel response")
+        assert wait_future(handle.get_result_async(), TIMEOUT, "the result").status == GoalStatus.STATUS_CANCELED
     status, result, _ = run_goal(sweep_client, Sweep.Goal(theta1_from=1.2, theta1_to=1.0))
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success

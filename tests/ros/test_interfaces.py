@@ -149,12 +149,14 @@ EXPECTED_FIELDS = {
         "other_lock_knee": "boolean",
         "gear_toml": "string",
         "sidestays": "sequence<mlg_msgs/Sidestay>",
+        "other_roots": "boolean",
     },
     SolveEquilibrium.Response: {
         "success": "boolean",
         "message": "string",
         "state": "mlg_msgs/GearState",
         "parameters": "mlg_msgs/GearParameters",
+        "other_theta1": "sequence<double>",
     },
     Sweep.Goal: {
         "kind": "uint8",
@@ -173,15 +175,18 @@ EXPECTED_FIELDS = {
         "parameter_step": D,
         "fold_parameter": "uint8",
         "fold_kind": "uint8",
+        "result_points": "uint32",
     },
     Sweep.Result: {
         "success": "boolean",
         "message": "string",
         "points": "sequence<mlg_msgs/BranchPoint>",
+        "n_points": "uint32",
         "folds": "sequence<mlg_msgs/Fold>",
         "summaries": "sequence<mlg_msgs/BranchSummary>",
         "bag_path": "string",
         "parameters": "mlg_msgs/GearParameters",
+        "interrupted": "boolean",
     },
     Sweep.Feedback: {
         "points_done": "uint32",

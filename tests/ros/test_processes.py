@@ -103,7 +103,7 @@ def test_sweep_across_processes_is_mlg_branch_streamed_and_recorded(capsys, remo
     received = remote.received["points"]
     ensure_matched(remote.action_client, received, PROBE)
     n0 = len(received)
-    status, result, feedback = run_goal(remote.action_client, Sweep.Goal())
+    status, result, feedback = run_goal(remote.action_client, Sweep.Goal(result_points=10000))
     ref = mlg_json(capsys, "branch")
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
     assert len(result.points) == ref["n_points"]
@@ -113,8 +113,8 @@ def test_sweep_across_processes_is_mlg_branch_streamed_and_recorded(capsys, remo
     wait_for(lambda: len(received) >= n0 + len(result.points), TIMEOUT, "every point at the live subscriber")
     assert all(same_point(a, b) for a, b in zip(received[n0:], result.points, strict=True))
     assert feedback and max(fb.points_done for fb in feedback) <= len(result.points)
-    bag = remote.work / result.bag_path  # relative to the node's working directory: the run directory bags/<run_id>
-    assert result.bag_path.startswith("bags/") and (bag / "metadata.yaml").is_file()
+    bag = Path(result.bag_path)  # the run directory bags/<run_id>, absolute: bag_directory is resolved at start
+    assert bag.parent == (remote.work / "bags").resolve() and (bag / "metadata.yaml").is_file()
     bag_points = [m for t, m, _ in rosbags_messages(bag) if t == remote.points_topic]
     assert all(same_point(a, b) for a, b in zip(bag_points, result.points, strict=True))
 

@@ -8,6 +8,7 @@ a long family sweep, and interrupts it while the subscriber in this process watc
 
 from __future__ import annotations
 
+import json
 import re
 import signal
 import subprocess
@@ -71,7 +72,7 @@ def _long_run_bag(work) -> object:
 def test_sigint_closes_the_bag(sweep_process, sig):
     received = sweep_process.received["points"]
     n0 = len(received)
-    # the goal comes from `mlg call sweep`, which must notice that the server went away
+    # the goal comes from `mlg call sweep`, which must learn the goal's outcome
     call = subprocess.Popen(
         [str(Path(sys.prefix) / "bin" / "mlg"), "call", "sweep", "--kind", "family-b", "--param-from", "0.2",
          "--param-to", "1.4", "--param-step", "0.005", "--action", f"{sweep_process.ns}/sweep", "--no-points"],
@@ -90,9 +91,13 @@ def test_sigint_closes_the_bag(sweep_process, sig):
     log = sweep_process.proc.log()
     assert code == 0, log
     assert "node shutting down" in log and "Traceback" not in log, log
-    assert call.returncode == 3 and "went away" in err, (out, err)
     bag = _long_run_bag(sweep_process.work)
     live = received[n0:]
+    # the client was told: the goal was aborted because the node shut down, with what was computed
+    assert call.returncode == 1, (out, err)
+    outcome = json.loads(out)
+    assert outcome["status"] == "aborted" and outcome["interrupted"] is True and outcome["success"] is False
+    assert "node shutting down" in outcome["message"] and outcome["n_points"] >= len(live) > 0
     with open(bag, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()  # the footer and summary are there: a closed file
