@@ -10,7 +10,7 @@ export XDG_CONFIG_HOME := $(CURDIR)/.xdg/config
 export XDG_DATA_HOME := $(CURDIR)/.xdg/data
 export XDG_CACHE_HOME := $(CURDIR)/.xdg/cache
 
-.PHONY: env demo test bench clean
+.PHONY: env demo test bench screenshots clean
 
 env:
 	bash scripts/bootstrap.sh --with-rerun
@@ -28,6 +28,11 @@ bench: env
 	$(PY) bench/bench_ros_load.py
 	@if [ -x "$(AUTO_PY)" ]; then $(AUTO_PY) bench/bench_auto.py; \
 	else echo "bench_auto: no bifpy venv at $(AUTO_PY) (see bench/README_auto.md); skipped"; fi
+
+# PNGs of the rerun replay (a branch and a psi_d family at three points of the retraction) in
+# docs/figures; needs a Vulkan driver (see docs/replay.md).
+screenshots: env
+	$(PY) scripts/screenshots.py
 
 clean:
 	rm -rf .pytest_tmp .ros_log .xdg

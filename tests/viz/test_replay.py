@@ -84,34 +84,39 @@ def branch_rrd(bags, tmp_path_factory):
     return Rrd(out)
 
 
-def _key(rrd, prefix):
+def _key(rrd, prefix="/series/L_act/"):
     (key,) = {e[len(prefix):].split("/")[0] for e in rrd.entities if e.startswith(prefix)}
     return key
+
+
+def _rotate_x(angle, v):
+    """R_x(angle) v: the rotation about X by ``angle`` [rad] (right-handed), of one vector v."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([np.full_like(c, v[0]), c * v[1] - s * v[2], s * v[1] + c * v[2]], axis=-1)
 
 
 def test_branch_entities_and_steps(branch_rrd, branch):
     r = branch_rrd
     assert len(r.recordings) == 1 and len(r.blueprints) == 1  # the layout travels with the data
-    key = _key(r, "/series/")
+    key = _key(r)
     expected = {
         "/world", "/world/frame", "/world/traces", "/world/folds",
-        *(f"/world/gear/{e}" for e in ("strut", "sidestay", "lockstay", "actuator", "actuator_ends", "joints", "wheel",
-                                       "sidestay_normal")),
-        *(f"/plots/{p}/{e}" for p in ("force_theta", "force_length", "length_theta")
-          for e in ("axes", "grid", "ticks/x", "ticks/y", "title", "cursor", f"curves/{key}")),
-        "/plots/force_theta/folds", "/plots/force_length/folds", "/plots/force_length/rectangle",
-        *(f"/series/{key}/{n}" for n in ("F_act_kN", "L_act_m", "F_unlock_kN", "theta1_deg")),
-        "/notes", "/log",
+        *(f"/world/gear/{e}" for e in ("strut", "strut/link", "strut/wheel", "sidestay", "lockstay", "joints",
+                                       "sidestay_normal", f"actuator/{key}", f"actuator/{key}/force")),
+        *(f"/plots/force_length/{e}" for e in ("axes", "grid", "ticks/x", "ticks/y", "title", f"cursor/{key}",
+                                               f"curves/{key}", "folds", f"rectangle/{key}", f"efficiency/{key}")),
+        *(f"/series/{n}/{key}" for n in ("F_act", "L_act", "F_unlock")),
+        "/series/F_act/folds/maxima", "/series/F_act/folds/minima", "/notes", "/log",
     }  # fmt: skip
     assert expected <= r.entities, sorted(expected - r.entities)
-    assert "/plots/family/axes" not in r.entities  # one branch: no family plot
+    assert not any(e.startswith(("/plots/family", "/plots/force_theta", "/plots/length_theta")) for e in r.entities)
     n = len(branch.theta1)
     rows = [i for i, v in enumerate(r.t("/world/gear/joints", "Points3D:positions")) if v is not None]
     assert len(rows) == n == len(r.steps)  # one row per branch point
     assert r.steps.column("step").to_pylist() == list(range(n))  # step = BranchPoint.index for one branch
     # the Theta1 timeline, in millidegrees, and the wall clock of the recording
     th = r.timeline("theta1_mdeg")
-    assert sorted(th) == sorted(np.round(np.degrees(branch.theta1) * 1e3).astype(int).tolist())
+    assert set(np.round(np.degrees(branch.theta1) * 1e3).astype(int).tolist()) <= set(th)
     assert len(r.timeline("computed_at")) == n
     # Z down: ViewCoordinates RIGHT_HAND_Z_DOWN (X right, Y back, Z down) on the world
     assert r.s("/world", "ViewCoordinates:xyz") == [[3, 6, 2]]
@@ -126,16 +131,31 @@ def test_joints_and_gear_equal_the_solver(branch_rrd, branch):
     assert J.shape == want.shape
     assert np.max(np.abs(J - want)) < 2e-6  # metres; rerun stores positions as float32
     assert r.s("/world/gear/joints", "Points3D:labels") == list("OABCDE")
-    # strut: O to the wheel at L1 e_s
-    strut = np.array(r.t("/world/gear/strut", "LineStrips3D:strips"), float)[:, 0]
+    assert r.s("/world/gear/joints", "Points3D:show_labels") == [False]  # names on hover only
+    # the strut: a rigid body rotated by Theta1 about X; its link runs O to L1 along its own Y axis,
+    # so the wheel centre R_x(Theta1) (0, L1, 0) is L1 e_s with e_s = (0, cos Theta1, sin Theta1)
+    rot = [v[0] for v in r.t("/world/gear/strut", "Transform3D:rotation_axis_angle")]
+    assert all(v["axis"] == [1.0, 0.0, 0.0] for v in rot)
+    angle = np.array([v["angle"] for v in rot], float)
+    np.testing.assert_allclose(angle, branch.theta1, atol=1e-6)  # float32
+    (link,) = r.s("/world/gear/strut/link", "LineStrips3D:strips")
+    assert np.array(link, float)[0].tolist() == [0.0, 0.0, 0.0]
+    tip = _rotate_x(angle, np.array(link, float)[1])
     es = np.stack([0 * branch.theta1, np.cos(branch.theta1), np.sin(branch.theta1)], axis=-1)
-    assert np.max(np.abs(strut[:, 1] - p.L1 * es)) < 2e-6 and np.max(np.abs(strut[:, 0])) == 0
+    assert np.max(np.abs(tip - p.L1 * es)) < 5e-6
+    np.testing.assert_allclose(np.array(r.s("/world/gear/strut/wheel", "Cylinders3D:centers"), float)[0],
+                               [0.0, p.L1, 0.0], atol=1e-6)  # fmt: skip
     # actuator P = b e_s to Q = (0, c, -a): its length is the recorded (solver's) actuator length
-    act = np.array(r.t("/world/gear/actuator", "LineStrips3D:strips"), float)[:, 0]
+    key = _key(r)
+    act = np.array(r.t(f"/world/gear/actuator/{key}", "LineStrips3D:strips"), float)[:, 0]
     a, b, psi = p.actuator.a, p.actuator.b, p.actuator.psi_d
     assert np.max(np.abs(act[:, 0] - b * es)) < 2e-6
     assert np.max(np.abs(act[:, 1] - [0.0, (a + b) * math.tan(psi), -a])) < 2e-6
     assert np.max(np.abs(np.linalg.norm(act[:, 1] - act[:, 0], axis=1) - branch.actuator_length)) < 5e-6
+    # its force, written at Q
+    labels = [v[0] for v in r.t(f"/world/gear/actuator/{key}/force", "Points3D:labels")]
+    assert labels == [f"F_act {f / 1e3:.1f} kN" for f in branch.actuator_force]
+    assert r.s(f"/world/gear/actuator/{key}/force", "Points3D:show_labels") == [True]
     # sidestay links A-C, C-B and lockstay D-C, D-E
     side = np.array(r.t("/world/gear/sidestay", "LineStrips3D:strips"), float)
     assert np.max(np.abs(side[:, 0, 1] - k.joints["C"])) < 2e-6 and np.max(np.abs(side[:, 1, 1] - k.joints["B"])) < 2e-6
@@ -151,70 +171,124 @@ def test_joints_and_gear_equal_the_solver(branch_rrd, branch):
 
 def test_force_series_and_curves_equal_the_branch(branch_rrd, branch):
     r = branch_rrd
-    key = _key(r, "/series/")
-    F = np.array([v[0] for v in r.t(f"/series/{key}/F_act_kN", "Scalars:scalars")])
-    np.testing.assert_allclose(F * 1e3, branch.actuator_force, rtol=1e-14, atol=0)  # float64: exact
-    L = np.array([v[0] for v in r.t(f"/series/{key}/L_act_m", "Scalars:scalars")])
-    np.testing.assert_allclose(L, branch.actuator_length, rtol=1e-14, atol=0)
-    th = np.array([v[0] for v in r.t(f"/series/{key}/theta1_deg", "Scalars:scalars")])
-    np.testing.assert_allclose(th, np.degrees(branch.theta1), rtol=1e-14, atol=0)
-    # the 2D line strips, mapped back through the plot's logged axes
-    ax = r.axes("force_theta")
-    assert (ax.x_label, ax.y_label) == ("Theta1 [deg]", "F_act [kN]")
-    (strip,) = r.s(f"/plots/force_theta/curves/{key}", "LineStrips2D:strips")
-    xy = ax.from_view(np.array(strip, float))
-    np.testing.assert_allclose(xy[:, 0], np.degrees(branch.theta1), atol=1e-4)
-    np.testing.assert_allclose(xy[:, 1], branch.actuator_force / 1e3, atol=1e-3)
+    key = _key(r)
+    for name, want in (("F_act", branch.actuator_force / 1e3), ("L_act", branch.actuator_length)):
+        got = np.array([v[0] for v in r.t(f"/series/{name}/{key}", "Scalars:scalars")])
+        np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)  # float64: exact
+    # the native series are on the Theta1 timeline: each value at its point's Theta1
+    tab = r.store.reader("theta1_mdeg").to_arrow_table()
+    rows = [(t, v[0]) for t, v in zip(tab.column("theta1_mdeg").to_pylist(),
+                                      tab.column(f"/series/F_act/{key}:Scalars:scalars").to_pylist()) if v]  # fmt: skip
+    want = dict(zip(np.round(np.degrees(branch.theta1) * 1e3).astype(int).tolist(), branch.actuator_force / 1e3))
+    assert len(rows) == len(branch.theta1) and all(abs(want[t] - v) < 1e-12 for t, v in rows)
+    # the retraction diagram's line strip, mapped back through the plot's logged axes
     ax = r.axes("force_length")
+    assert (ax.x_label, ax.y_label) == ("L_act [m]", "F_act [kN]")
     (strip,) = r.s(f"/plots/force_length/curves/{key}", "LineStrips2D:strips")
     xy = ax.from_view(np.array(strip, float))
     np.testing.assert_allclose(xy[:, 0], branch.actuator_length, atol=1e-6)
+    np.testing.assert_allclose(xy[:, 1], branch.actuator_force / 1e3, atol=1e-3)
     # the cursor follows the branch point by point
-    cur = ax.from_view(np.array([v[0] for v in r.t("/plots/force_length/cursor", "Points2D:positions")], float))
+    cur = ax.from_view(np.array([v[0] for v in r.t(f"/plots/force_length/cursor/{key}", "Points2D:positions")], float))
     np.testing.assert_allclose(cur[:, 1], branch.actuator_force / 1e3, atol=1e-3)
+    # the axes hold every curve: ticks cover the data, the box is the plot's
+    (L0, L1), (F0, F1) = ax.x_range, ax.y_range
+    assert L0 <= branch.actuator_length.min() and branch.actuator_length.max() <= L1
+    assert F0 <= 0 and branch.actuator_force.max() / 1e3 <= F1
 
 
 def test_folds_where_the_branch_says(branch_rrd, branch):
     r = branch_rrd
     assert len(branch.folds) == 2
-    ax = r.axes("force_theta")
-    pts = ax.from_view(np.array(r.s("/plots/force_theta/folds", "Points2D:positions"), float))
-    want = np.array([(math.degrees(f.theta1), f.actuator_force / 1e3) for f in branch.folds])
+    ax = r.axes("force_length")
+    pts = ax.from_view(np.array(r.s("/plots/force_length/folds", "Points2D:positions"), float))
+    want = np.array([(f.actuator_length, f.actuator_force / 1e3) for f in branch.folds])
     np.testing.assert_allclose(pts, want, atol=1e-3)
-    labels = r.s("/plots/force_theta/folds", "Points2D:labels")
+    labels = r.s("/plots/force_length/folds", "Points2D:labels")
     assert [lab.split()[0] for lab in labels] == [f.kind for f in branch.folds]
+    assert r.s("/plots/force_length/folds", "Points2D:show_labels") == [True]  # two folds: labelled
+    # on the F_act series: a point per fold at its Theta1
+    tab = r.store.reader("theta1_mdeg").to_arrow_table()
+    for kind, what in (("maximum", "maxima"), ("minimum", "minima")):
+        col = tab.column(f"/series/F_act/folds/{what}:Scalars:scalars").to_pylist()
+        got = sorted((t, v[0]) for t, v in zip(tab.column("theta1_mdeg").to_pylist(), col) if v)
+        f = [f for f in branch.folds if f.kind == kind]
+        assert got == [(round(math.degrees(f[0].theta1) * 1e3), f[0].actuator_force / 1e3)]
     p3 = np.array(r.s("/world/folds", "Points3D:positions"), float)  # the wheel at the fold angles
     t = np.array([f.theta1 for f in branch.folds])
     np.testing.assert_allclose(p3, GearParams().L1 * np.stack([0 * t, np.cos(t), np.sin(t)], -1), atol=2e-6)
     # the retraction diagram's bounding rectangle: F_max x stroke, with the recorded efficiency
-    rect = r.t("/plots/force_length/rectangle", "LineStrips2D:strips")[0][0]
-    xy = r.axes("force_length").from_view(np.array(rect, float))
+    key = _key(r)
+    (rect,) = r.s(f"/plots/force_length/rectangle/{key}", "LineStrips2D:strips")
+    xy = ax.from_view(np.array(rect, float))
     m = branch.metrics
     assert abs(xy[:, 1].max() - m.peak_force / 1e3) < 1e-3 and abs(np.ptp(xy[:, 0]) - m.stroke) < 1e-6
-    assert f"efficiency {100 * m.efficiency:.1f} %" in r.t("/plots/force_length/rectangle", "LineStrips2D:labels")[0][0]
+    assert r.s(f"/plots/force_length/efficiency/{key}", "Points2D:labels") == [f"efficiency {100 * m.efficiency:.1f} %"]
 
 
 def test_colours_consistent_between_3d_and_plots(branch_rrd):
     r = branch_rrd
-    key = _key(r, "/series/")
-    curve = r.s(f"/plots/force_theta/curves/{key}", "LineStrips2D:colors")
-    actuator = r.t("/world/gear/actuator", "LineStrips3D:colors")[0]
-    assert curve == actuator
-    assert r.s("/plots/force_theta/folds", "Points2D:colors") == r.s("/world/folds", "Points3D:colors")
+    key = _key(r)
+    curve = r.s(f"/plots/force_length/curves/{key}", "LineStrips2D:colors")
+    assert curve == r.s(f"/world/gear/actuator/{key}", "LineStrips3D:colors")
+    assert curve == r.s(f"/series/F_act/{key}", "SeriesLines:colors")
+    assert r.s("/plots/force_length/folds", "Points2D:colors") == r.s("/world/folds", "Points3D:colors")
+
+
+def _blueprint_of(bag):
+    import rerun as rr
+
+    r = rp.load_recording(bag)
+    rec = rr.RecordingStream("mlg_replay_test")
+    rec.memory_recording()
+    return r, rp.blueprint(r, rp.log_recording(rec, r))
 
 
 def test_blueprint(branch_rrd, bags, tmp_path):
-    """The saved layout: a 3D view of the world, the three force plots, series, log and notes;
-    every view's origin holds data. A family adds the family plot."""
+    """The saved layout: the 3D gear as the largest view (left, full height, 3/5 of the width);
+    F_act and L_act against Theta1 as native time series, one quantity per view with its unit in
+    the name; the retraction diagram, F_unlock, notes and log in tabs; every view's origin holds
+    data; the time panel on the Theta1 timeline, paused. A family adds the family plot."""
+    import rerun.blueprint as rrb
+
     views = dict((o, n) for n, o in branch_rrd.views())
-    assert set(views) == {"world", "notes", "plots/force_theta", "plots/force_length", "plots/length_theta", "series",
+    assert set(views) == {"world", "series/F_act", "series/L_act", "series/F_unlock", "plots/force_length", "notes",
                           "log"}  # fmt: skip
-    assert "Z down" in views["world"] and "[kN]" in views["plots/force_theta"]
+    assert "Z down" in views["world"]
+    assert views["series/F_act"].startswith("F_act [kN] vs Theta1 [mdeg]")
+    assert views["series/L_act"].startswith("L_act [m] vs Theta1 [mdeg]")
     for origin in views:
         assert any(e == f"/{origin}" or e.startswith(f"/{origin}/") for e in branch_rrd.entities), origin
+    r, bp = _blueprint_of(bags["branch"])
+    root = bp.root_container
+    assert isinstance(root, rrb.Horizontal) and list(root.column_shares) == [3, 2]
+    gear, right = root.contents
+    assert isinstance(gear, rrb.Spatial3DView) and isinstance(right, rrb.Vertical)
+    assert all(isinstance(v, rrb.TimeSeriesView) for v in right.contents[:2])
+    panel = bp.time_panel
+    assert panel.timeline == "theta1_mdeg" and panel.play_state == "paused"
     out = tmp_path / "family.rrd"
     assert mlg(["replay", str(bags["family"]), "--save", str(out)]) == 0
     assert "plots/family" in {o for _, o in Rrd(out).views()}
+
+
+def test_camera_frames_the_gear(bags):
+    """The 3D view's eye looks at the centre of the box holding the gear over the whole branch
+    (every joint, the wheel, the actuator ends), from where the whole box is in front of it."""
+    from mlg_ros.replay import scene3d
+
+    r = rp.load_recording(bags["branch"])
+    (br,) = r.branches
+    lo, hi = scene3d.extent(br, r.L1, r.wheel_radius)
+    pts = np.concatenate([br.joints.reshape(-1, 3), *br.actuator_points(), scene3d.wheel_centres(r.L1, br.theta1)])
+    assert np.all(pts >= lo) and np.all(pts <= hi)
+    eye = scene3d.eye(lo, hi)
+    pos = np.array(eye.position.as_arrow_array().to_pylist()[0])
+    target = np.array(eye.look_target.as_arrow_array().to_pylist()[0])
+    np.testing.assert_allclose(target, 0.5 * (lo + hi), atol=1e-6)
+    radius = 0.5 * np.linalg.norm(hi - lo)
+    assert abs(np.linalg.norm(pos - target) - scene3d.EYE_DISTANCE * radius) < 1e-5
+    assert pos[0] < lo[0] and pos[2] < 0  # from -X (the retraction plane faces the eye), above (Z down)
 
 
 def test_notes_complete(branch_rrd):
@@ -239,21 +313,66 @@ def test_family(bags, tmp_path):
     out = tmp_path / "family.rrd"
     assert mlg(["replay", str(bags["family"]), "--save", str(out)]) == 0
     r = Rrd(out)
-    curves = {e for e in r.entities if e.startswith("/plots/force_theta/curves/")}
-    assert len(curves) == 4
-    assert {"/plots/family/axes", "/plots/family/peak_force", "/plots/force_theta/fold_locus/maxima"} <= r.entities
-    # the locus of maxima joins the members' maxima in psi_d order
+    curves = sorted(e for e in r.entities if e.startswith("/plots/force_length/curves/"))
+    assert len(curves) == 4 and len({e for e in r.entities if e.startswith("/series/F_act/") and "folds" not in e}) == 4
+    assert {"/plots/family/axes", "/plots/family/peak_force", "/plots/family/fold_locus/maxima"} <= r.entities
+    # labels only for the end members (psi_d 6 and 42 deg), on the diagram and on the 3D actuators
+    keys = [b.key for b in rec.branches]
+    shown = [r.s(f"/plots/force_length/curves/{k}", "LineStrips2D:show_labels") == [True] for k in keys]
+    assert shown == [True, False, False, True]
+    assert {e for e in r.entities if e.endswith("/force")} == {f"/world/gear/actuator/{k}/force" for k in
+                                                               (keys[0], keys[-1])}  # fmt: skip
+    assert {f"/world/gear/actuator/{k}" for k in keys} <= r.entities  # every member's actuator in 3D
+    # no rectangle for members: the efficiency of each is in the notes
+    assert not any(e.startswith("/plots/force_length/rectangle") for e in r.entities)
+    # the locus of maxima joins the members' maxima in psi_d order (family plot: F_act against psi_d)
     maxima = sorted((f for f in rec.folds if f.kind == rp.FOLD_MAXIMUM), key=lambda f: f.parameter_value)
     assert len(maxima) >= 2
-    (strip,) = r.s("/plots/force_theta/fold_locus/maxima", "LineStrips2D:strips")
-    xy = r.axes("force_theta").from_view(np.array(strip, float))
-    np.testing.assert_allclose(xy, [(math.degrees(f.theta1), f.actuator_force / 1e3) for f in maxima], atol=1e-3)
+    (strip,) = r.s("/plots/family/fold_locus/maxima", "LineStrips2D:strips")
+    xy = r.axes("family").from_view(np.array(strip, float))
+    np.testing.assert_allclose(xy, [(math.degrees(f.parameter_value), f.actuator_force / 1e3) for f in maxima],
+                               atol=1e-3)  # fmt: skip
     # the family plot: peak force against psi_d, from the recorded summaries
     (strip,) = r.s("/plots/family/peak_force", "LineStrips2D:strips")
     xy = r.axes("family").from_view(np.array(strip, float))
     np.testing.assert_allclose(xy[:, 0], psis, atol=1e-4)
     np.testing.assert_allclose(xy[:, 1], [b.summary["peak_force"] / 1e3 for b in rec.branches], atol=1e-3)
     assert len(r.steps) == sum(b.n for b in rec.branches)  # the step timeline runs over every member
+    assert rp.force_cap(rec) is None  # peaks within 2x their median: no capped axis
+
+
+def test_family_with_a_dominant_member_has_a_capped_axis(tmp_path):
+    """psi_d = 1, 11, 21 deg: the 1 deg member's peak is about 5 x the others' (the actuator nearly
+    along the strut), so the force axes are capped above the other members and the curves are cut
+    there, never drawn outside the box; the native F_act view has the same range."""
+    from conftest import record_sweep
+
+    from mlg_ros.nodes import compute
+    from mlg_solver.analysis.retraction import compute_branch
+
+    spec = compute.SweepSpec(kind="family_psi_d", parameter_from=math.radians(1), parameter_to=math.radians(21),
+                             parameter_step=math.radians(10))  # fmt: skip
+    bag = record_sweep(spec, tmp_path / "fam.mcap", chunk_size=16384)
+    rec = rp.load_recording(bag)
+    peaks = [compute_branch(GearParams().with_actuator(psi_d=math.radians(d))).actuator_force.max() / 1e3
+             for d in (1, 11, 21)]  # fmt: skip
+    assert peaks[0] > 2 * np.median(peaks) >= max(peaks[1:])  # the premise
+    cap = rp.force_cap(rec)
+    assert max(peaks[1:]) <= cap < peaks[0]
+    assert cap <= 1.5 * max(peaks[1:])  # the other members fill the axis
+    out = tmp_path / "fam.rrd"
+    assert mlg(["replay", str(bag), "--save", str(out)]) == 0
+    r = Rrd(out)
+    ax = r.axes("force_length")
+    assert ax.y_range[1] == cap and "capped" in ax.y_label
+    for b in rec.branches:
+        strips = r.s(f"/plots/force_length/curves/{b.key}", "LineStrips2D:strips")
+        v = np.concatenate([np.array(s, float) for s in strips])
+        assert v[:, 1].min() >= -1e-6 and v[:, 1].max() <= 100.0 + 1e-6  # inside the box (H = 100)
+        xy = ax.from_view(v)
+        inside = b.actuator_force / 1e3 <= cap
+        assert len(v) >= inside.sum()  # every point under the cap is drawn
+    assert "capped at" in dict((o, n) for n, o in r.views())["series/F_act"]
 
 
 def test_fold_curve(bags, tmp_path):

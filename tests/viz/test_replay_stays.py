@@ -93,26 +93,40 @@ def test_stay2_drawn_at_the_solver_kinematics(dual_rrd, dual_bag, dual_gear):
     assert r.s("/world/traces/stay2", "LineStrips3D:colors") != r.s("/world/traces", "LineStrips3D:colors")
 
 
-def test_two_bags_in_one_file(bags, dual_bag, tmp_path, capsys):
+def test_two_bags_in_one_file(bags, dual_bag, dual_gear, tmp_path, capsys):
     one, two = rp.load_recording(bags["branch"]), rp.load_recording(dual_bag)
     out = tmp_path / "compare.rrd"
     assert mlg(["replay", str(bags["branch"]), str(dual_bag), "--save", str(out)]) == 0
     assert "2 bags" in capsys.readouterr().out
     r = Rrd(out)
     assert len(r.recordings) == 1
-    series = sorted({e.split("/")[2] for e in r.entities if e.startswith("/series/")})
+    series = sorted({e.split("/")[3] for e in r.entities if e.startswith("/series/L_act/")})
     assert len(series) == 2 and series[0].startswith("branch__") and series[1].startswith("dual__")
     for key, rec in zip(series, (one, two)):
-        F = np.array([v[0] for v in r.t(f"/series/{key}/F_act_kN", "Scalars:scalars") if v is not None])
+        F = np.array([v[0] for v in r.t(f"/series/F_act/{key}", "Scalars:scalars") if v is not None])
         np.testing.assert_allclose(F * 1e3, rec.branches[0].actuator_force, rtol=1e-14, atol=0)
-        (strip,) = r.s(f"/plots/force_theta/curves/{key}", "LineStrips2D:strips")
-        xy = r.axes("force_theta").from_view(np.array(strip, float))
+        (strip,) = r.s(f"/plots/force_length/curves/{key}", "LineStrips2D:strips")
+        xy = r.axes("force_length").from_view(np.array(strip, float))
         np.testing.assert_allclose(xy[:, 1], rec.branches[0].actuator_force / 1e3, atol=1e-3)
-    labels = [r.s(f"/plots/force_theta/curves/{k}", "LineStrips2D:labels")[0] for k in series]
+    labels = [r.s(f"/plots/force_length/curves/{k}", "LineStrips2D:labels")[0] for k in series]
     assert labels[0].startswith("branch: ") and labels[1].startswith("dual: ")
-    colours = [r.s(f"/plots/force_theta/curves/{k}", "LineStrips2D:colors") for k in series]
+    colours = [r.s(f"/plots/force_length/curves/{k}", "LineStrips2D:colors") for k in series]
     assert colours[0] != colours[1]
-    assert {"/plots/force_theta/cursor", "/plots/force_theta/cursor_dual"} <= r.entities
-    # the 3D gear is the first bag's (one stay): no stay 2
+    assert {f"/plots/force_length/cursor/{k}" for k in series} <= r.entities
+    assert {f"/plots/force_length/efficiency/{k}" for k in series} <= r.entities  # one rectangle per bag
+    # every bag's gear in 3D: the first at world/gear, the second (two stays) at world/dual/gear,
+    # at its own kinematics in its frame, moved along X clear of the first gear's box
     assert "/world/gear/sidestay" in r.entities and not any(e.startswith("/world/gear/stay2") for e in r.entities)
+    (br,) = two.branches
+    k2 = kinematics(br.theta1, P.of(dual_gear, 1))
+    J = np.array(r.t("/world/dual/gear/stay2/joints", "Points3D:positions"), float)
+    J = J[[i for i, v in enumerate(r.t("/world/dual/gear/stay2/joints", "Points3D:positions")) if v is not None]]
+    assert np.max(np.abs(J - np.stack([k2.joints[j] for j in "ABCDE"], axis=1))) < 2e-6
+    (dx, dy, dz) = r.s("/world/dual", "Transform3D:translation")[0]
+    from mlg_ros.replay import scene3d
+
+    lo1, hi1 = scene3d.extent(one.branches[0], one.L1, one.wheel_radius)
+    lo2, _ = scene3d.extent(br, two.L1, two.wheel_radius)
+    assert dy == dz == 0 and abs(dx + lo2[0] - (hi1[0] + scene3d.BAG_GAP)) < 1e-5
+    assert r.s("/world/dual/name", "Points3D:labels") == ["dual"]
     assert "branch.mcap + dual.mcap" in r.s("/notes", "TextDocument:text")[0]
