@@ -2,7 +2,7 @@
 
 1. The solver library's demo (:mod:`mlg_solver.cli.demo`): equilibria, the validation table, a
    retraction branch, the case study in both unlock modes (data in ``out/study``).
-2. Both nodes start as processes (discovery on this machine only, a random ROS_DOMAIN_ID), a few
+2. Both nodes start as processes (DDS on the loopback interface only, a random ROS_DOMAIN_ID), a few
    equilibria are requested from ``solver_node`` and printed, and the case study's sweeps run
    through ``sweep_node`` (branches at psi_d = 6 and 50 deg, the family over psi_d for b = 10 % L1,
    the locus of maxima), each recorded to an MCAP file in ``bags/``.
@@ -27,9 +27,11 @@ from mlg_solver.gears.params import GearParams
 
 
 def _env():
-    env = dict(os.environ)
-    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    """This process's environment with DDS on the loopback interface only (the shipped profile,
+    :func:`mlg_ros.config.loopback_environment`), a random domain and the log inside the project."""
+    from mlg_ros.config import loopback_environment
+
+    env = loopback_environment()
     env.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 101)))
     env.setdefault("ROS_LOG_DIR", os.path.abspath(".ros_log"))
     return env
@@ -54,12 +56,12 @@ def _stop(proc):
 def ros_demo(bag_dir="bags"):
     env = _env()
     os.environ.update({k: env[k] for k in ("RMW_IMPLEMENTATION", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
-                                           "ROS_LOG_DIR")})  # fmt: skip
+                                           "ROS_LOG_DIR", "FASTRTPS_DEFAULT_PROFILES_FILE")})  # fmt: skip
     from mlg_ros.messages import convert
     from mlg_ros.client.client import RosClient
     from mlg_ros.nodes.compute import SweepSpec
 
-    solver_demo.section(f"ROS 2: solver_node and sweep_node (ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, localhost)")
+    solver_demo.section(f"ROS 2: solver_node and sweep_node (ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, loopback only)")
     procs = [_start("mlg-solver-node", env), _start("mlg-sweep-node", env, "-p", f"bag_directory:={bag_dir}")]
     bags = []
     try:
@@ -91,7 +93,7 @@ def ros_demo(bag_dir="bags"):
                 dt = time.perf_counter() - t0
                 folds = ", ".join(f"{'max' if f.kind == 1 else 'min'} {f.actuator_force / 1e3:.1f} kN @ "
                                   f"{math.degrees(f.theta1):.2f} deg" for f in list(result.folds)[:4])  # fmt: skip
-                print(f"  {title}: {status}, {len(result.points)} points, {len(result.summaries)} branches, "
+                print(f"  {title}: {status}, {result.n_points} points, {len(result.summaries)} branches, "
                       f"{dt:.1f} s -> {result.bag_path}")
                 if folds:
                     print(f"      folds: {folds}{' ...' if len(result.folds) > 4 else ''}")
