@@ -68,6 +68,7 @@ def static_settings(exu, tol: float = 1e-13):
     st = ss.staticSolver
     st.numberOfLoadSteps = 1
     st.useLoadFactor = False
+    st.adaptiveStep = False  # loads are not ramped, so a smaller step would solve the same problem
     st.computeLoadsJacobian = True  # the unlock force turns with link 4
     st.newton.relativeTolerance = tol
     st.newton.absoluteTolerance = tol
@@ -78,11 +79,20 @@ def static_settings(exu, tol: float = 1e-13):
     return ss
 
 
-def solve_static_at(gear: ExudynGear, settings, length: float) -> None:
-    """Exudyn's static equilibrium at actuator length ``length``, from the current state; the
-    result becomes the start of the next solve. Raises exudyn's SolverError if Newton fails."""
+def solve_static_at(gear: ExudynGear, settings, length: float, theta: float) -> None:
+    """Exudyn's static equilibrium at actuator length ``length`` (strut angle ``theta`` expected),
+    from the current state; the result becomes the start of the next solve. Raises exudyn's
+    SolverError naming the angle and length if Newton fails (Exudyn's console report is muted)."""
+    exu = gear.exu
     gear.set_actuator_length(length)
-    gear.mbs.SolveStatic(settings, updateInitialValues=True)
+    printing, exu.config.printToConsole = exu.config.printToConsole, False
+    try:
+        gear.mbs.SolveStatic(settings, updateInitialValues=True)
+    except exu.SolverError as exc:
+        raise exu.SolverError(f"no static solution at Theta1 = {math.degrees(theta):.4g} deg "
+                              f"(actuator length {length:.6g} m): {exc}") from None  # fmt: skip
+    finally:
+        exu.config.printToConsole = printing
 
 
 def march(gear: ExudynGear, settings, thetas, lengths, start_theta: float, max_step: float = MAX_STEP) -> list:
@@ -95,8 +105,9 @@ def march(gear: ExudynGear, settings, thetas, lengths, start_theta: float, max_s
     for th, length in zip(thetas, lengths):
         steps = max(1, math.ceil(abs(th - prev) / max_step))
         for j in range(1, steps):
-            solve_static_at(gear, settings, float(actuator_length(prev + (th - prev) * j / steps, act.a, act.b, act.psi_d)))
-        solve_static_at(gear, settings, length)
+            mid = prev + (th - prev) * j / steps
+            solve_static_at(gear, settings, float(actuator_length(mid, act.a, act.b, act.psi_d)), mid)
+        solve_static_at(gear, settings, length, th)
         out.append((gear.actuator_force("static"), gear.joint_positions(), gear.strut_reactions()))
         prev = th
     return out

@@ -76,6 +76,14 @@ def test_the_check_sees_a_changed_load():
     assert abs(F - mlg.points[-1].force_mlg) / force_scale(params) > 1e3 * FORCE_GOAL
 
 
+def test_a_failed_exudyn_solve_is_a_result_with_its_reason():
+    """Solves asked to turn the strut 44.5 deg at once (no intermediate steps) do not all converge: the
+    check returns ok = False with the angle, not an exception or numbers."""
+    r = static_check(GearParams(), n=3, max_step=math.radians(90))
+    assert not r.ok and r.points == () and math.isnan(r.worst_force_rel)
+    assert "Exudyn's static solver failed" in r.message and "no static solution at Theta1 = " in r.message
+
+
 def test_bad_n_names_the_field():
     with pytest.raises(ParameterError, match="^n: must be an integer >= 2"):
         static_check(GearParams(), n=1)
