@@ -38,3 +38,21 @@ def test_without_exudyn_the_command_says_how_to_install(capsys, monkeypatch):
     assert main(["crosscheck", "--n", "3"]) == 1
     err = capsys.readouterr().err
     assert "pip install" in err and "exudyn" in err
+
+
+def test_the_core_and_the_cli_do_not_import_exudyn():
+    """Exudyn is a dependency of the cross-check only: building the whole CLI (every registered
+    command, this one included) and importing the analysis loads no exudyn."""
+    import subprocess
+
+    code = (
+        "import sys\n"
+        "from mlg_solver.cli.main import build_parser\n"
+        "build_parser()\n"
+        "import mlg_solver.analysis.study, mlg_solver.analysis.retraction, mlg_solver.crosscheck.cli\n"
+        "assert 'mlg_solver.crosscheck.cli' in sys.modules\n"
+        "print('exudyn' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
