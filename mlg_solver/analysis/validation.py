@@ -1,4 +1,4 @@
-"""The paper's statements that the model alone can check (MODEL.md section 8), computed.
+"""The paper's statements that the model alone can check (docs/validation.md), computed.
 
 Each row: the statement, what the paper reports (read from its text or its figures by eye), the
 computed value, the tolerance we hold the comparison to, whether it holds, the unlock mode used,
@@ -98,11 +98,13 @@ def rows() -> list[Row]:
     psi10, f10 = min_peak_over_psi(0.10 * L1)
     out += [
         Row("psi_d of the minimum retracted actuator length, a = b = 10% L1 (Sec. 3.3)", "30 deg",
-            f"{psi_min:.2f} deg", "MODEL.md: atan(b/(a+b)) = 26.57 deg, +-0.01", abs(psi_min - 26.565) < 0.01,
+            f"{psi_min:.2f} deg", "docs/model.md (Departures): atan(b/(a+b)) = 26.57 deg, +-0.01",
+            abs(psi_min - 26.565) < 0.01,
             "geometry", "mlg solve --theta1 0 --psi-d 26.565 --json",
             "paper: 'tan psi_d = 0.5, i.e. 30 deg' is an arithmetic slip: atan(0.5) = 26.57 deg", False),
         Row("minimum over psi_d of the peak F_act, b = 10% L1 (Sec. 3.5)", "180 kN at 27 deg",
-            f"{f10 / 1e3:.1f} kN at {psi10:.2f} deg", "MODEL.md: about 156 kN at 26.57 deg (+-2 kN, +-0.5 deg)",
+            f"{f10 / 1e3:.1f} kN at {psi10:.2f} deg",
+            "docs/model.md (Departures): about 156 kN at 26.57 deg (+-2 kN, +-0.5 deg)",
             abs(f10 / 1e3 - 156) < 2 and abs(psi10 - 26.565) < 0.5, "F_unlock = 0",
             f"mlg scan --psi-d {psi10:.2f}",
             "conservative model: the hold force at Theta1 = 0 is proportional to L_act(0), smallest at 26.57 deg; "
