@@ -191,6 +191,11 @@ class DesignEvaluator:
         for c in self.cases:
             pc = c.apply(params)
             smp = _samples(pc, spec.theta_start, spec.theta_end, "fixed")
+            base = smp.base
+            if base.stop_reason != "state_bound" or abs(base.theta_end - spec.theta_end) > 1e-9:
+                raise ParameterError("cases", f"{c.name}: the retraction branch stops at Theta1 = "
+                                     f"{math.degrees(base.theta_end):.4g} deg ({base.stop_message}); a design needs "
+                                     "the whole range")  # fmt: skip
             self.data.append(_CaseData(c.name, smp.base.unlock_force, smp, pc.replace(unlock_force=smp.base.unlock_force)))
         self.lo = np.array([spec.bounds[v][0] for v in spec.variables])
         self.hi = np.array([spec.bounds[v][1] for v in spec.variables])
@@ -270,6 +275,11 @@ class DesignEvaluator:
         if self.hardpoints:
             out["d_margin"] = self._margin_gradient(out["x"], out["margin"])
 
+    def set_stroke_max(self, stroke_max: float):
+        """Change S_max (the samples stay valid: they do not depend on the limits)."""
+        self.spec = replace(self.spec, stroke_max=float(stroke_max))
+        self._cache = {}
+
     def _margin_gradient(self, x, margin, h=1e-7):
         """Forward differences of the assembly margin (closed-form kinematics only)."""
         g = np.zeros(len(x))
@@ -298,7 +308,6 @@ class DesignEvaluator:
     def constraint_states(self, x) -> tuple:
         e = self.evaluate(x, gradients=False)
         sp = self.spec
-        peak = max(c[2] for cd in e["cases"] for c in cd["candidates"])
         eff = min(cd["work"] / (max(c[2] for c in cd["candidates"]) * e["stroke"]) for cd in e["cases"])
         rows = [("stroke", e["stroke"], sp.stroke_max, "<=", sp.stroke_max),
                 ("retracted_length - stroke", e["retracted_length"] - e["stroke"], sp.dead_length, ">=", sp.dead_length),
@@ -316,7 +325,6 @@ class DesignEvaluator:
             if name.startswith("psi_d"):
                 slack = math.radians(slack)
             out.append(ConstraintState(name, float(val), float(bound), sense, bool(slack <= ACTIVE_TOL * scale)))
-        _ = peak
         return tuple(out)
 
     # -- the epigraph problem in scaled variables y = ((x - lo) / (hi - lo), t / F_ref) ----------
@@ -395,7 +403,7 @@ def _slsqp(ev: DesignEvaluator, x0, f_ref, max_iter=100, tol=1e-10):
     obj = np.zeros(n + 1)
     obj[n] = 1.0
     res = minimize(lambda y: y[n], y0, jac=lambda y: obj, method="SLSQP",
-                   bounds=[(0.0, 1.0)] * n + [(0.0, None)],
+                   bounds=[(0.0, 1.0)] * n + [(None, None)],
                    constraints=[{"type": "ineq", "fun": cons, "jac": jac}],
                    options={"maxiter": max_iter, "ftol": tol})  # fmt: skip
     return x_of(np.clip(res.x, 0, None)), res
@@ -550,8 +558,7 @@ def pareto(params: GearParams | None = None, spec: DesignSpec | None = None, cas
     rows = []
     x = None
     for s in sorted(values, reverse=True):  # from the loosest bound down, each from the last optimum
-        ev.spec = replace(spec, stroke_max=float(s))
-        ev._cache = {}
+        ev.set_stroke_max(s)
         res = optimise(params, ev.spec, cases, evaluator=ev, x0=x, multistart=x is None)
         x = np.array([res.optimum.values[v] for v in spec.variables])
         rows.append((float(s), res.optimum, res.success))

@@ -65,6 +65,18 @@ def cases_text(source, rows, env, sz) -> str:
     return "\n".join(lines)
 
 
+def sensitivity_text(names, sens) -> str:
+    """d(peak force)/dp per case [kN per m, or per deg for psi_d]; one-sided where the peak kinks."""
+    lines = ["d(peak force)/d(design) per case [kN/m; psi_d: kN/deg]; d-/d+ where candidates tie",
+             f"{'':<10}" + "".join(f"{n[:21]:>22}" for n in names)]  # fmt: skip
+    for j, p in enumerate(sens[0].names):
+        scale = 1e-3 * (math.pi / 180 if p == "psi_d" else 1.0)
+        cells = [f"{s.peak_right[j] * scale:.4g}" if s.differentiable
+                 else f"{s.peak_left[j] * scale:.4g}/{s.peak_right[j] * scale:.4g}" for s in sens]  # fmt: skip
+        lines.append(f"{p:<10}" + "".join(f"{c:>22}" for c in cells))
+    return "\n".join(lines)
+
+
 def cmd_cases(args) -> int:
     from mlg_solver.analysis.cases import run_cases
     from mlg_solver.gears.gearfile import read_gear_file
@@ -80,9 +92,17 @@ def cmd_cases(args) -> int:
     except ParameterError as exc:
         return _bad_input(exc, args.json)
     rows = [case_dict(r, params) for r in res.results]
+    text = cases_text(gear.source, rows, res.enveloping.case.name, res.sizing)
+    if args.sensitivities:
+        from mlg_solver.analysis.sensitivity import branch_sensitivity
+
+        sens = [branch_sensitivity(r.branch) for r in res.results]
+        for row, s in zip(rows, sens):
+            row["sensitivity"] = s.as_dict()
+        text += "\n" + sensitivity_text([r.case.name for r in res.results], sens)
     d = {"source": gear.source, "cases": rows, "enveloping_case": res.enveloping.case.name,
          "sizing": res.sizing.as_dict(), "elapsed_s": res.elapsed_s}  # fmt: skip
-    _emit(d, args.json, cases_text(gear.source, rows, res.enveloping.case.name, res.sizing))
+    _emit(d, args.json, text)
     bad = [r.case.name for r in res.results if not r.completed]
     if bad:
         print(f"mlg: the branch did not reach the end angle for: {', '.join(bad)}", file=sys.stderr)
@@ -98,6 +118,9 @@ def register_cases(sub):
     add_sizing_options(cp)
     cp.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
     cp.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
+    cp.add_argument("--sensitivities", action="store_true",
+                    help="also the exact derivatives of each case's peak force, efficiency, stroke and work with "
+                    "respect to a, b, psi_d and every hardpoint coordinate")  # fmt: skip
     cp.add_argument("--json", action="store_true")
     cp.set_defaults(func=cmd_cases)
 

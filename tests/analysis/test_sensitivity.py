@@ -46,9 +46,12 @@ def test_force_partials_equal_complex_step_of_the_closed_form():
         np.testing.assert_allclose(dF[:, j], cs, rtol=1e-8, atol=1e-8 * np.abs(dF).max())
 
 
-@pytest.mark.parametrize("psi_deg, kind", [(6.0, PeakKind.FOLD_MAXIMUM), (40.0, PeakKind.RETRACTED_HOLD)])
-def test_sensitivities_equal_central_differences_of_whole_branches(psi_deg, kind):
-    p = GearParams().with_actuator(psi_d=math.radians(psi_deg))
+@pytest.mark.parametrize("psi_deg, flow_speed, kind", [
+    (6.0, 0.0, PeakKind.FOLD_MAXIMUM), (40.0, 0.0, PeakKind.RETRACTED_HOLD),
+    (6.0, 60.0, PeakKind.START),  # drag against the retraction: the start value is the peak
+])  # fmt: skip
+def test_sensitivities_equal_central_differences_of_whole_branches(psi_deg, flow_speed, kind):
+    p = GearParams(flow_speed=flow_speed, flow_angle=math.pi).with_actuator(psi_d=math.radians(psi_deg))
     s = branch_sensitivity(compute_branch(p), NAMES)
     assert s.peak_kind == kind and s.differentiable
     for j, n in enumerate(NAMES):

@@ -37,6 +37,22 @@ def test_cases_json(capsys):
         sz["peak_tension"], rel=1e-12)
 
 
+def test_cases_sensitivities(capsys, tmp_path):
+    """At rest the forces are linear in g: the 2 g case's derivatives are twice the 1 g case's."""
+    code, out, err = _run(capsys, "cases", "gears/cases_example.toml", "--sensitivities", "--json")
+    assert code == 0, err
+    by = {c["name"]: c["sensitivity"] for c in json.loads(out)["cases"]}
+    one, two = by["1 g, at rest"], by["2 g, at rest"]
+    assert set(one["d_peak_force"]) == {"a", "b", "psi_d", "A_X", "A_Y", "A_Z", "B_x", "B_s", "B_p", "E_x", "E_s", "E_p"}
+    for name, v in one["d_peak_force"].items():
+        assert two["d_peak_force"][name] == pytest.approx(2 * v, rel=1e-9, abs=1e-9 * abs(v))
+    assert by["1 g, V_LO"]["peak_kind"] == "start"
+    one_case = tmp_path / "one.toml"
+    one_case.write_text('[[case]]\nname = "n 3"\nload_factor = 3\n')
+    code, out, _ = _run(capsys, "cases", str(one_case), "--sensitivities")
+    assert code == 0 and "d(peak force)/d(design)" in out and "E_p" in out
+
+
 def test_cases_text_and_bad_file(capsys, tmp_path):
     code, out, _ = _run(capsys, "cases", "gears/cases_example.toml", "--rod-ratio", "0.6")
     assert code == 0 and "enveloping case:" in out and "rod/bore 0.6" in out
