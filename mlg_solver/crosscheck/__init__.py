@@ -9,7 +9,10 @@ exudyn, and only when a check runs; the rest of mlg_solver never does.
 
 from __future__ import annotations
 
-INSTALL_HINT = "the cross-check needs Exudyn: pip install 'mlg[crosscheck]' (or pip install exudyn; scripts/bootstrap.sh installs it)"
+INSTALL_HINT = (
+    "the cross-check needs Exudyn: pip install 'mlg[crosscheck]' "
+    "(or pip install exudyn; scripts/bootstrap.sh installs it)"
+)
 
 
 class ExudynMissing(RuntimeError):

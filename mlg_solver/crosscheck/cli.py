@@ -108,14 +108,14 @@ def _static(args, params) -> int:
 def _dynamic(args, params) -> int:
     from mlg_solver.crosscheck.dynamic import validity
 
-    v = validity(params, _times(args.times), steps=args.steps)
+    v = validity(params, _times(args.times), **({} if args.steps is None else {"steps": args.steps}))
     d = validity_dict(v)
     lines = [f"retraction {math.degrees(v.theta_start):g} -> {math.degrees(v.theta_end):g} deg in Exudyn, "
              f"actuator length driven along mlg's branch (smooth start and stop); difference to the quasi-static "
              f"force over its peak: {v.message}"]  # fmt: skip
     for r in v.runs:
-        lines.append(f"  T = {r.T:6.3g} s: max {100 * r.max_rel:8.3f} % at Theta1 = {math.degrees(r.theta1_at_max):7.3f} deg"
-                     f"  (x T^2 = {r.max_rel * r.T**2:.5g} s^2)")  # fmt: skip
+        lines.append(f"  T = {r.T:6.3g} s: max {100 * r.max_rel:8.3f} % at Theta1 = "
+                     f"{math.degrees(r.theta1_at_max):7.3f} deg  (x T^2 = {r.max_rel * r.T**2:.5g} s^2)")  # fmt: skip
     lines += [f"  under {100 * x:g} % for T > {t:.3g} s" for x, t in v.thresholds]
     if args.figure:
         from mlg_solver.figures.validity import validity_figure
@@ -137,7 +137,7 @@ def register(sub):
     cp.add_argument("--n", type=int, default=50, help="static: strut angles over [0, 89] deg (default 50)")
     cp.add_argument("--dynamic", action="store_true", help="simulate the retraction in time instead")
     cp.add_argument("--times", default="1,2,5,10,20", help="--dynamic: retraction times [s] (default 1,2,5,10,20)")
-    cp.add_argument("--steps", type=int, default=4000, help="--dynamic: integration steps per retraction (default 4000)")
+    cp.add_argument("--steps", type=int, help="--dynamic: integration steps per retraction (default 4000)")
     cp.add_argument("--figure", metavar="PNG", help="--dynamic: save the force-against-Theta1 figure")
     cp.add_argument("--json", action="store_true")
     cp.set_defaults(func=cmd_crosscheck)

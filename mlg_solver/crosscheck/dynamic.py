@@ -133,7 +133,8 @@ def simulate(params: GearParams, T: float, theta_start: float = DEFAULT_START, t
     peak = float(np.max(np.abs(qs)))
     rel = np.abs(F - qs) / peak
     i = START_UP + int(np.argmax(rel[START_UP:]))
-    return DynamicRun(float(T), t, th, F, qs, peak, float(rel[i]), float(th[i]), i, time.perf_counter() - t0, ok, message)
+    elapsed = time.perf_counter() - t0
+    return DynamicRun(float(T), t, th, F, qs, peak, float(rel[i]), float(th[i]), i, elapsed, ok, message)
 
 
 def validity(params: GearParams, times=DEFAULT_TIMES, thresholds=THRESHOLDS, steps: int = STEPS,

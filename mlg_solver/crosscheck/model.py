@@ -108,7 +108,6 @@ class ExudynGear:
         self.links: list[dict] = []
         self.joint_points: list[dict[str, list[BodyPoint]]] = []
         self.strut_joints: list[dict[str, object]] = []  # per stay: the spherical joints B and E
-        self._unlock_loads = []
         for k, stay in enumerate(p.stays):
             J = {name: np.asarray(v, float) for name, v in kins[k].joints.items()}
             n = np.asarray(kins[k].frame.n, float)
@@ -119,8 +118,9 @@ class ExudynGear:
                 z /= np.linalg.norm(z)
                 R = np.column_stack([x, np.cross(z, x), z])  # x along the link, z along n
                 centre = 0.5 * (J[start] + J[end])
-                bodies[i] = mbs.CreateRigidBody(referencePosition=centre, referenceRotationMatrix=R,
-                                                inertia=InertiaRodX(getattr(stay, m), getattr(stay, L)), gravity=g)  # fmt: skip
+                rod_i = InertiaRodX(getattr(stay, m), getattr(stay, L))
+                bodies[i] = mbs.CreateRigidBody(referencePosition=centre, referenceRotationMatrix=R, inertia=rod_i,
+                                                gravity=g)  # fmt: skip
                 self._R_ref[bodies[i]], self._x_ref[bodies[i]] = R, centre
             items = {"ground": ground, "strut": self.strut, **bodies}
             points: dict[str, list[BodyPoint]] = {"O": [BodyPoint(self.strut, (0.0, 0.0, 0.0))]}
@@ -145,8 +145,9 @@ class ExudynGear:
             m = mbs.AddMarker(exu.itemInterface.MarkerBodyRigid(bodyNumber=self.strut, localPosition=[0.0, 0.0, 0.0]))
             mbs.AddLoad(exu.itemInterface.LoadTorqueVector(markerNumber=m, loadVector=[-p.moment, 0.0, 0.0]))
         act = p.actuator
-        self.actuator = mbs.CreateDistanceConstraint(itemNumbers=[ground, self.strut], localPosition0=[0.0, act.c, -act.a],
-                                                     localPosition1=[0.0, act.b, 0.0])  # fmt: skip
+        self.actuator = mbs.CreateDistanceConstraint(  # Q on the airframe, P = b e_s on the strut
+            itemNumbers=[ground, self.strut], localPosition0=[0.0, act.c, -act.a], localPosition1=[0.0, act.b, 0.0]
+        )
         mbs.Assemble()
 
     def _body_point(self, body, global_pos) -> BodyPoint:
@@ -155,8 +156,8 @@ class ExudynGear:
     def _add_unlock_force(self, link4, D, force):
         """The unlock force on link 4 at D along unit(Y x n), n = link 4's current z axis."""
         exu, mbs = self.exu, self.mbs
-        marker = mbs.AddMarker(exu.itemInterface.MarkerBodyPosition(bodyNumber=link4,
-                                                                    localPosition=self._body_point(link4, D).local))  # fmt: skip
+        at_D = self._body_point(link4, D).local
+        marker = mbs.AddMarker(exu.itemInterface.MarkerBodyPosition(bodyNumber=link4, localPosition=list(at_D)))
         rot = exu.OutputVariableType.RotationMatrix
 
         def load(mbs, t, load_vector):
@@ -166,7 +167,6 @@ class ExudynGear:
 
         mbs.AddLoad(exu.itemInterface.LoadForceVector(markerNumber=marker, loadVector=[0.0, 0.0, 0.0],
                                                       loadVectorUserFunction=load))  # fmt: skip
-        self._unlock_loads.append(marker)
 
     # --- state -------------------------------------------------------------------------------
     def position(self, point: BodyPoint) -> np.ndarray:

@@ -133,7 +133,8 @@ def static_check(params: GearParams, n: int = 50, theta_max: float = THETA_MAX, 
     bad = [(th, eq) for th, eq in zip(thetas, eqs) if not eq.converged]
     if bad:
         th, eq = bad[0]
-        return failed(f"mlg did not solve at Theta1 = {math.degrees(th):.4g} deg: {eq.reason.value}: {eq.message}", t_mlg)
+        why = f"{eq.reason.value}: {eq.message}"
+        return failed(f"mlg did not solve at Theta1 = {math.degrees(th):.4g} deg: {why}", t_mlg)
 
     exu_import_start = time.perf_counter()
     gear = ExudynGear(p, theta_ref)

@@ -27,7 +27,6 @@ def validity_figure(v, path: str | None = None):
     fig = _figure(10.0, 4.2)
     ax_f, ax_d = fig.subplots(1, 2)
     longest = max(v.runs, key=lambda r: r.T)
-    peak = longest.peak_force
     colours = [f"C{i}" for i in range(len(v.runs))]
     for r, c in zip(sorted(v.runs, key=lambda r: r.T), colours):
         th = np.degrees(r.theta1)
