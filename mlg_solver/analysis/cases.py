@@ -19,7 +19,7 @@ from mlg_solver.analysis.sizing import ActuatorSizing, SizingInputs, size_actuat
 from mlg_solver.gears.gearfile import LoadCase
 from mlg_solver.gears.params import GearParams, ParameterError
 
-DEFAULT_CASE = LoadCase(name="gear file loads")
+DEFAULT_CASE = LoadCase(name="the gear's loads")
 
 
 @dataclass(frozen=True)
