@@ -2,7 +2,7 @@
 #
 # Builds with colcon, plain CMake, or pip (scikit-build-core, see pyproject.toml). On machines
 # where ROS comes from PyPI wheels (no /opt/ros), two things differ from a normal ROS install,
-# and both are handled here (see shared/ROS_ON_PIP.md):
+# and both are handled here (see mlg_ros/README.md):
 #  1. AMENT_PREFIX_PATH may not name the Python environment prefix that holds ROS, and then
 #     rosidl fails with "No 'rosidl_typesupport_c' found": the prefix is found from the
 #     location of ament_index_python and added for the configure step.

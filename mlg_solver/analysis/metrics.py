@@ -1,4 +1,4 @@
-"""Retraction metrics (MODEL.md section 7): peak force and its kind, efficiency, stroke, work.
+"""Retraction metrics (docs/model.md, 'Metrics'): peak force and its kind, efficiency, stroke, work.
 
 The work under the F-versus-L_act curve is computed exactly (to quadrature rounding), not from a
 polyline: since F_act dL_act = F_act (b sin psi) dTheta1 = M_req(Theta1) dTheta1, it is the

@@ -1,7 +1,7 @@
 """The gear's continuation runs: retraction branches, families, fold curves, other parameters.
 
 * :func:`branch_stream` / :func:`compute_branch`: the retraction from a start angle (default
-  89.5 deg, MODEL.md's dead point) to 0 deg, continued in F_act with Theta1 as a state, through
+  89.5 deg, before the dead point of docs/model.md) to 0 deg, continued in F_act with Theta1 as a state, through
   folds, by :mod:`mlg_solver.numerics.continuation` on the full 39-equation model. F_unlock fixed (default
   0) or held at its start-point value (``unlock="start"``, the paper's curves, which start at
   F_act = 0).

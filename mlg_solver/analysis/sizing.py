@@ -1,6 +1,6 @@
 """Hydraulic actuator sizing from the retraction's forces: bore, rod, swept and fluid volumes.
 
-F_act > 0 is tension (MODEL.md: pulling P to Q). Tension is carried by the rod side (the annulus,
+F_act > 0 is tension (docs/model.md: pulling P to Q). Tension is carried by the rod side (the annulus,
 area pi/4 (D^2 - d^2), d = rod_ratio D), compression by the cap side (the full bore, pi/4 D^2),
 both at the supply pressure. The bore is the larger of the two requirements, the rod d = rod_ratio
 D. Over a retraction the actuator shortens by the stroke (L_act rises monotonically with Theta1 on

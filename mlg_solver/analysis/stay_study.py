@@ -1,6 +1,6 @@
 """The dual-stay design study: retraction loads against the plane angle of one sidestay.
 
-The varied stay's airframe hardpoint A moves on the cone of MODEL.md section 2
+The varied stay's airframe hardpoint A moves on the cone of docs/model.md, 'Hardpoints and the default geometry'
 (:func:`mlg_solver.gears.params.hardpoint_A_rule` with that stay's B, E and lengths): every A on
 it keeps both of that stay's links straight at deployment, and the cone angle ``phi`` sets the
 stay's plane. The paper's stay is phi = 65 deg; its mirror image in X (the aft stay of

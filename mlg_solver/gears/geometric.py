@@ -30,7 +30,8 @@ def geometric_force(theta1, a, b, psi_d, moment_scale=1.0):
 
 
 def strut_wheel_force(params: GearParams, theta1):
-    """Actuator force [N] of a gear reduced to strut and wheel (closed form, MODEL.md section 6)."""
+    """Actuator force [N] of a gear reduced to strut and wheel (closed form; docs/model.md, 'Closed
+    forms and independent checks')."""
     act = params.actuator
     return params.gravity_moment_peak * np.cos(theta1) / actuator_lever(theta1, act.a, act.b, act.psi_d)
 

@@ -271,7 +271,7 @@ def check_assembly(theta, p: P, k: Kinematics | None = None):
 
 
 def actuator_length(theta, a, b, psi_d):
-    """|PQ| [m] with P = b e_s and Q = (0, c, -a); equals MODEL.md section 5's closed form."""
+    """|PQ| [m] with P = b e_s and Q = (0, c, -a); equals the closed form of docs/model.md, 'Actuator'."""
     c = (a + b) * np.tan(psi_d)
     return np.sqrt(a**2 + b**2 + c**2 - 2 * b * c * np.cos(theta) + 2 * a * b * np.sin(theta))
 

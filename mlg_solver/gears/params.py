@@ -50,7 +50,7 @@ PAPER_OMEGA1 = math.radians(142.0)  # [rad] angle of l13 to the strut centreline
 PAPER_L15 = 1.12  # [m] strut cg to lockstay attachment E
 PAPER_OMEGA2 = math.radians(1.77)  # [rad] angle of l15 to the strut centreline (global)
 # The paper's local angles omega1 = 136 deg, omega2 = 1.90 deg are not used: with the global pair
-# they do not describe one rigid geometry (MODEL.md section 2).
+# they do not describe one rigid geometry (docs/model.md, 'Hardpoints and the default geometry').
 PAPER_OMEGA1_LOCAL = math.radians(136.0)
 PAPER_OMEGA2_LOCAL = math.radians(1.90)
 
@@ -63,7 +63,7 @@ def hardpoint_from_paper(L1: float, l: float, Omega: float) -> tuple[float, floa
     """Body coordinates (x, s, p) of a strut attachment from the paper's (l, Omega), Eq. 17.
 
     ``s = L1/2 - l cos(Omega)``, ``p = -l sin(Omega)``. For E the paper prints ``-Omega2``; the
-    consistent sign is ``+Omega2`` (MODEL.md section 2).
+    consistent sign is ``+Omega2`` (docs/model.md, 'Hardpoints and the default geometry').
     """
     return (0.0, L1 / 2 - l * math.cos(Omega), -l * math.sin(Omega))
 
@@ -76,7 +76,8 @@ def turn_onto_line(point: tuple, through: tuple) -> tuple[float, float, float]:
 
 
 def hardpoint_A_rule(B_body, E_body, L2, L3, L4, L5, phi=math.radians(65.0)):
-    """The rule of MODEL.md section 2 that produced the default A (global, at Theta1 = 90 deg).
+    """The rule that produced the default A (global, at Theta1 = 90 deg; docs/model.md, 'Hardpoints
+    and the default geometry').
 
     Both stays straight when deployed: |AB| = L2 + L3 and |CE| = L4 + L5 with C on AB, which leaves
     a cone of directions for AB around w = (B - E)/|B - E|; ``phi`` picks one on the cone.

@@ -114,7 +114,7 @@ def test_start_point_mode():
 def test_start_point_singular_where_unlock_does_no_work():
     params = GearParams()
     t = unlock_no_work_angle(params)
-    # where the virtual-work lever u.dD/dTheta1 of the unlock force changes sign (MODEL.md: about 84.9 deg)
+    # where the virtual-work lever u.dD/dTheta1 of the unlock force changes sign (docs/model.md: 84.87 deg)
     assert t == pytest.approx(unlock_lever_zero(params, math.radians(80), math.radians(89)), abs=1e-8)
     eq = solve(params, t, mode="start_point")
     assert not eq.converged and eq.reason is Reason.UNLOCK_NO_WORK

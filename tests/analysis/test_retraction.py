@@ -178,7 +178,8 @@ def test_maximum_locus_leaves_at_retracted_end_before_min_length_angle():
     assert fc.end["reason"] == "left_retraction_range"
     assert fc.end["theta1_deg"] == pytest.approx(0.0, abs=1e-9)
     act = GearParams().actuator
-    assert 20.0 < fc.end["psi_d_deg"] < math.degrees(math.atan(act.b / (act.a + act.b)))  # MODEL.md: a little before
+    # docs/model.md: a little before the minimum-length angle
+    assert 20.0 < fc.end["psi_d_deg"] < math.degrees(math.atan(act.b / (act.a + act.b)))
 
 
 def test_continuation_in_another_parameter():

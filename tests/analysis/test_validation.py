@@ -21,7 +21,7 @@ PAPER = [
     # the text says 40 kN, Fig. 13c reads 40-45 kN: the middle, +-5 kN covers both
     ("minimum over psi_d of the peak F_act, b = 35% L1", "F_unlock = 0", 42.5, "kN", 5.0, "Sec. 3.5, Fig. 13c"),
 ]
-# rows where the model differs from the paper for a reason MODEL.md explains (paper's value as printed)
+# rows where the model differs from the paper for a reason docs/model.md explains (paper's value as printed)
 EXPLAINED = {
     "psi_d of the minimum retracted actuator length": "30 deg",  # Sec. 3.3: atan(0.5) is 26.57 deg
     "minimum over psi_d of the peak F_act, b = 10% L1": "180 kN at 27 deg",  # Sec. 3.5

@@ -31,7 +31,7 @@ def test_one_degree_of_freedom_no_redundant_constraint(n_stays):
 
 def test_strut_and_wheel_only_closed_form():
     """m2..m5 = 0: Exudyn's multiplier is (m1/2 + m_wheel) g L1 cos Theta1 / (b sin psi), tension
-    positive (MODEL.md's closed form, independent of mlg's force system)."""
+    positive (the closed form of docs/model.md, independent of mlg's force system)."""
     params = GearParams().replace(m2=0.0, m3=0.0, m4=0.0, m5=0.0)
     r = static_check(params, n=6)
     act = params.actuator

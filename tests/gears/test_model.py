@@ -204,7 +204,7 @@ def test_minimum_retracted_actuator_length():
     Ldense = actuator_length(0.0, a, b, psi)
     np.testing.assert_allclose(L0, Ldense[::500], rtol=1e-13)
     best = psi[np.argmin(Ldense)]
-    # MODEL.md: L_act(0)^2 = a^2 + b^2 - 2ab cos(pi/2 - psi_d) ... is least at tan psi_d = b / (a + b)
+    # docs/model.md: L_act(0)^2 = a^2 + b^2 - 2ab cos(pi/2 - psi_d) ... is least at tan psi_d = b / (a + b)
     closed = math.atan(b / (a + b))
     assert best == pytest.approx(closed, abs=np.radians(0.006))  # the dense scan's grid step is 0.005 deg
     assert min_retracted_length_psi_d(a, b) == pytest.approx(closed, abs=1e-12)

@@ -1,4 +1,4 @@
-"""Independent virtual-work evaluation of the actuator force (MODEL.md section 6)."""
+"""Independent virtual-work evaluation of the actuator force (docs/model.md, 'Closed forms and independent checks')."""
 
 import numpy as np
 
