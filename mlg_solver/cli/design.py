@@ -200,12 +200,15 @@ def design_text(res, front=None, plot=None) -> str:
            "work": ("work [kJ]", 1e-3, ".3f")}  # fmt: skip
     lines = [f"actuator design over ({', '.join(res.spec.variables)}): {'optimum found' if res.success else 'FAILED'} "
              f"({res.message}; {res.iterations} iterations, {res.n_evaluations} evaluations, {res.elapsed_s:.2f} s)",
-             f"{'':<22}" + "".join(f"{name:>16}" for name, _ in cols)]  # fmt: skip
+             f"{'':<22}" + "".join(f"{name:>18}" for name, _ in cols)]  # fmt: skip
     for key, (label, scale, f) in fmt.items():
         cells = [(format(d[key] * scale, f) if key in d else "") for _, d in cols]
-        lines.append(f"{label:<22}" + "".join(f"{c:>16}" for c in cells))
-    lines.append(f"{'peak kind':<22}" + "".join(f"{d.get('peak_kind', ''):>16}" for _, d in cols))
-    lines.append(f"{'enveloping case':<22}{res.baseline.case:>16}{res.optimum.case:>16}")
+        lines.append(f"{label:<22}" + "".join(f"{c:>18}" for c in cells))
+    for v in res.spec.variables:  # hardpoint variables
+        if v not in ("a", "b", "psi_d"):
+            lines.append(f"{v + ' [m]':<22}{res.baseline.values[v]:>18.5f}{res.optimum.values[v]:>18.5f}")
+    lines.append(f"{'peak kind':<22}" + "".join(f"{d.get('peak_kind', ''):>18}" for _, d in cols))
+    lines.append(f"{'enveloping case':<22}{res.baseline.case[:17]:>18}{res.optimum.case[:17]:>18}")
     sp = res.spec
     lines.append(f"limits: stroke <= {sp.stroke_max:g} m, retracted length >= stroke + {sp.dead_length:g} m, "
                  f"efficiency >= {sp.efficiency_min:g}, c in [{sp.c_bounds[0]:g}, {sp.c_bounds[1]:g}] m; active: "
