@@ -10,6 +10,7 @@ generated exact derivatives (:class:`~mlg_solver.gears.model.GearModel`).
 
 from __future__ import annotations
 
+import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -235,6 +236,22 @@ class GearProblem:
         c_lam, c_mu = self._cols_of(hz, hp, mu)
         return (hz[:, self.cols], c_lam) if mu is None else (hz[:, self.cols], c_lam, c_mu)
 
+    def native_corrector(self):
+        """The compiled corrector of the engine (gears/corrector.c) for this problem's branch:
+        lam a variable or one parameter, no second parameter; None where it does not apply (a
+        fold curve, CasADi's virtual machine, no compiler)."""
+        from mlg_solver.gears.compiled import NativeCorrector
+
+        s_lam, s_mu = self._slots
+        cg = self.model.compiled
+        if s_mu is not None or self.path is not None or cg.backend != "c" or self.n != self.layout.n_equations:
+            return None
+        try:
+            native = NativeCorrector(cg, self.cols, s_lam[0] == 1, s_lam[1])
+        except (FileNotFoundError, OSError, subprocess.CalledProcessError):
+            return None
+        return _FixedInputs(self, native)
+
     # -- scales for the engine -----------------------------------------------------------------
     def u_scale(self):
         """Typical sizes: 1 m for positions, 1 rad for angles, the gear weight for forces; a
@@ -261,6 +278,23 @@ class GearProblem:
 
     def mu_scale(self):
         return self.path.scale if self.path is not None else _scale_of(self.second, self.params)
+
+
+class _FixedInputs:
+    """A NativeCorrector that writes the problem's fixed values (z0, the parameter vector) into
+    the generated code's input buffers before each call (the corrector writes only u and lam)."""
+
+    def __init__(self, problem: GearProblem, native):
+        self._problem = problem
+        self._native = native
+        self.tangent = native.tangent
+
+    def correct(self, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight):
+        cg = self._native.gear
+        zb, pb, _w = cg.inputs
+        zb[:] = self._problem.z0
+        pb[:] = self._problem.vec
+        return self._native.correct(x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight)
 
 
 _STAY_VARIABLES = frozenset(STAY_STATE_NAMES + STAY_FORCE_NAMES)  # one stay's variable names

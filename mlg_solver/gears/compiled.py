@@ -261,6 +261,95 @@ class CompiledGear:
         return np.asarray(hz), np.asarray(hp)
 
 
+CORRECTOR_SOURCE = Path(__file__).with_name("corrector.c")
+CORRECTOR_CFLAGS = ("-O3", "-march=native", "-fPIC")
+CORRECTOR_STATUS = {1: "not converged", 2: "residual not finite", 3: "singular bordered matrix",
+                    4: "moved farther than the step", 5: "generated function failed"}  # fmt: skip
+
+
+def build_corrector(directory: Path | None = None) -> Path:
+    """Compile corrector.c (the continuation corrector in C, any topology) if not cached."""
+    directory = Path(directory or cache_dir())
+    source = CORRECTOR_SOURCE.read_bytes()
+    key = hashlib.sha256(source + " ".join(CORRECTOR_CFLAGS).encode()).hexdigest()[:16]
+    target = directory / f"mlg_corrector_{key}.so"
+    if target.exists():
+        return target
+    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise FileNotFoundError("no C compiler (gcc or cc) on PATH")
+    directory.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        so_tmp = Path(tmp) / target.name
+        subprocess.run([cc, *CORRECTOR_CFLAGS, "-shared", "-o", str(so_tmp), str(CORRECTOR_SOURCE), "-lm"],
+                       check=True, capture_output=True)  # fmt: skip
+        os.replace(so_tmp, target)
+    for stale in directory.glob("mlg_corrector_*.so"):
+        if stale != target:
+            stale.unlink(missing_ok=True)
+    return target
+
+
+class NativeCorrector:
+    """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated Jacobian (its input
+    and output buffers) for one selection of unknowns: ``cols`` (indices in z of u), lam in z
+    (``lam_in_p`` False) or in p at ``lam_idx``. :meth:`correct` runs Newton from x in place and
+    leaves the tangent at the converged point in :attr:`tangent`. The caller writes the fixed
+    values into the gear's input buffers first (``gear.inputs``); this writes only u and lam."""
+
+    def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int):
+        if gear.backend != "c":
+            raise ValueError("the native corrector needs the compiled backend")
+        lib = ctypes.CDLL(str(build_corrector()))
+        self._fn = fn = lib.mlg_correct
+        dp, i64p, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(ctypes.c_int)
+        fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, i64p, dp, dp, dp, ctypes.c_int,
+                       ctypes.c_int, i64p, ctypes.c_int, ctypes.c_longlong, dp, dp, ctypes.c_double, dp,
+                       ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, dp, dp, ip, dp, dp, dp,
+                       dp]  # fmt: skip
+        jac = gear._jac
+        self.gear = gear
+        self.n = n = len(cols)
+        n_eq = gear.layout.n_equations
+        if n != n_eq:
+            raise ValueError(f"the corrector needs a square system: {n} unknowns, {n_eq} equations")
+        self._cols = np.ascontiguousarray(cols, dtype=np.int64)
+        self.mat = np.zeros((n + 1) * (n + 1))
+        self._piv = np.zeros(n + 1, dtype=np.intc)
+        self._vec = np.zeros(n + 1)
+        self._start = np.zeros(n + 1)
+        self.tangent = np.zeros(n + 1)
+        self._info = np.zeros(2)
+        # the per-call arrays are copied into fixed buffers (a pointer conversion costs more)
+        self._x, self._row, self._rinv, self._weight = (np.zeros(n + 1), np.zeros(n + 1), np.zeros(n_eq),
+                                                        np.zeros(n + 1))  # fmt: skip
+        ptr = lambda a, t=dp: a.ctypes.data_as(t)  # noqa: E731
+        self._fixed = (ctypes.cast(jac._fn, ctypes.c_void_p), ctypes.cast(jac._arg, ctypes.c_void_p),
+                       ctypes.cast(jac._res, ctypes.c_void_p), ctypes.cast(jac._iw, i64p), jac._wp,
+                       ptr(gear._z), ptr(gear._p), n_eq, n, ptr(self._cols, i64p), int(bool(lam_in_p)),
+                       int(lam_idx))  # fmt: skip
+        self._bufs = (ptr(self.mat), ptr(self._piv, ip), ptr(self._vec), ptr(self._start), ptr(self.tangent),
+                      ptr(self._info))  # fmt: skip
+        self._xp, self._rowp, self._rinvp, self._weightp = (ptr(a) for a in (self._x, self._row, self._rinv,
+                                                                              self._weight))  # fmt: skip
+
+    def correct(self, x: np.ndarray, row: np.ndarray, rhs: float, rinv: np.ndarray, tol: float, ctol: float,
+                max_iter: int, max_dist: float, weight: np.ndarray) -> tuple[int, int, float]:
+        """(status, iterations, scaled residual norm); status 0: x converged (written back in
+        place), the tangent in :attr:`tangent`; else a key of CORRECTOR_STATUS."""
+        self._x[:] = x
+        self._row[:] = row
+        self._rinv[:] = rinv
+        self._weight[:] = weight
+        self.gear.owner = None  # the input buffers now hold this corrector's last iterate
+        status = self._fn(*self._fixed, self._xp, self._rowp, rhs, self._rinvp, tol, ctol, max_iter, max_dist,
+                          self._weightp, *self._bufs)  # fmt: skip
+        if status == 0:
+            x[:] = self._x
+        return status, int(self._info[0]), float(self._info[1])
+
+
 _LOCAL = threading.local()
 
 
@@ -281,9 +370,12 @@ def compiled_gear(n_stays: int = 1) -> CompiledGear:
 
 
 def main(argv=None) -> int:
-    """``python -m mlg_solver.gears.compiled [N ...]``: build (or find) the libraries for N stays."""
+    """``python -m mlg_solver.gears.compiled [N ...]``: build (or find) the libraries for N stays
+    and the corrector's."""
     import time
 
+    t0 = time.perf_counter()
+    print(f"corrector: {build_corrector()} ({time.perf_counter() - t0:.1f} s)")
     for arg in (argv if argv is not None else sys.argv[1:]) or ["1", "2"]:
         t0 = time.perf_counter()
         path = build(int(arg))

@@ -20,10 +20,17 @@ Optional, for speed only (results are the same as through the three methods abov
     first(u, lam) -> (R, dR/du, dR/dlam)    all three from one evaluation, fresh arrays
     bordered_solve(u, lam, row, rhs)         [[dR/du, dR/dlam], [row]]^-1 rhs, or None to decline
 
+    native_corrector() -> object or None     a compiled corrector: .correct(x, row, rhs, rinv,
+                                             tol, ctol, max_iter, max_dist, weight) runs the
+                                             engine's Newton corrector from x in place and returns
+                                             (status, iterations, rnorm), status 0 = converged,
+                                             with the tangent there in .tangent
+
 The engine calls first once per corrector iteration instead of residual, jacobian and dparam
 (a two-parameter problem's first(u, lam, mu) returns dR/dmu as well, used by FoldCurveProblem);
 with a bordered_solve it calls residual and bordered_solve, and builds matrices only where that
-declines.
+declines; with a native corrector every continuation step is one call of it (the Python
+corrector remains for starts, bounds and events).
 
 Without them, second derivatives are central differences of `jacobian` / `dparam` along the null
 vector (two Jacobian evaluations, not n); they enter Newton matrices only, never residuals.

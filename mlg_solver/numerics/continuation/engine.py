@@ -79,6 +79,10 @@ class _Engine:
         self._bsolve = getattr(problem, "bordered_solve", None)
         # optional evaluate-once first(u, lam) -> (R, dR/du, dR/dlam), used without a bsolve
         self._first = None if self._bsolve is not None else getattr(problem, "first", None)
+        # optional compiled corrector: Newton and the tangent of a step in one call
+        make_native = getattr(problem, "native_corrector", None)
+        self._native = make_native() if make_native is not None else None
+        self._rinv_or_ones = np.ones(n) if self.rinv is None else self.rinv
         self._rbuf = np.empty(n)
         # Fortran order: LAPACK factors the matrix in place, without a copy or a transpose.
         self._mat = np.empty((n + 1, n + 1), order="F")
@@ -220,13 +224,24 @@ class _Engine:
     def step(self, x0, t0, row, ds: float) -> _Corrected | None:
         """Tangent predictor, arclength corrector, turn-angle test."""
         o = self.opt
-        c = self.correct(x0 + ds * t0, row, float(row @ x0) + ds, o.newton_max_iter,
-                         max_dist=ds)
-        if c is None:
-            return None
-        t1 = self.tangent(c, row)
-        if t1 is None:
-            return None
+        rhs = float(row @ x0) + ds
+        if self._native is not None:
+            x = x0 + ds * t0
+            status, iterations, rn = self._native.correct(
+                x, row, rhs, self._rinv_or_ones, o.newton_tol, o.newton_tol * (1.0 + abs(rhs)),
+                o.newton_max_iter, ds, self.weight)  # fmt: skip
+            if status != 0:
+                return None
+            self.n_newton += iterations
+            c = _Corrected(x, None, None, iterations, rn)
+            t1 = self._native.tangent.copy()
+        else:
+            c = self.correct(x0 + ds * t0, row, rhs, o.newton_max_iter, max_dist=ds)
+            if c is None:
+                return None
+            t1 = self.tangent(c, row)
+            if t1 is None:
+                return None
         cos = min(1.0, max(-1.0, float(t1 @ row)))
         if math.acos(cos) > o.max_turn_angle and ds > o.ds_min:
             return None
