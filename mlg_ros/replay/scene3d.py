@@ -15,7 +15,8 @@ Frame: X strut axis, Y retraction direction, Z down (``ViewCoordinates.RIGHT_HAN
 
 Joints and links carry their names as labels shown on hover only. Several bags replayed together:
 each bag's gear is drawn, the first at ``world/gear``, bag k at ``world/<stem>/gear``, moved along
-X (``world/<stem>`` Transform3D) beside the previous one and labelled with the bag's file stem.
+Y (``world/<stem>`` Transform3D) beside the previous one, as the camera sees them (it looks along
+X), and labelled with the bag's file stem.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from mlg_ros.replay.colours import C_JOINT, C_NORMAL, C_STRUT, C_TEXT, C_TRACE, 
 WHEEL_WIDTH = 0.3  # [m], drawn only
 BAG_GAP = 1.0  # [m] between the gears of bags replayed together
 MAX_FOLD_LABELS = 6
-EYE_DISTANCE = 1.75  # camera distance from the scene's centre / the scene's half diagonal
+EYE_DISTANCE = 1.85  # camera distance from the scene's centre / the scene's half diagonal
 
 
 def log_frame(rec):
@@ -172,16 +173,16 @@ def log_scene(rec, parts: list, time_columns) -> tuple:
     import rerun as rr
 
     log_frame(rec)
-    lo, hi, x_next = None, None, 0.0
+    lo, hi, y_next = None, None, 0.0
     for i, (stem, branches, L1, wheel_radius) in enumerate(parts):
         gb = gear_branch(branches)
         if gb is None:
             continue
         blo, bhi = extent(gb, L1, wheel_radius)
-        dx = 0.0 if i == 0 else x_next - blo[0]
+        dy = 0.0 if i == 0 else y_next - blo[1]
         root = "world" if i == 0 else f"world/{stem}"
         if i > 0:
-            rec.log(root, rr.Transform3D(translation=(dx, 0.0, 0.0)), static=True)
+            rec.log(root, rr.Transform3D(translation=(0.0, dy, 0.0)), static=True)
             rec.log(f"{root}/name", rr.Points3D([(0.0, 0.0, blo[2])], labels=[stem], colors=[C_TEXT], radii=0.01,
                                                 show_labels=True), static=True)  # fmt: skip
         gear = f"{root}/gear"
@@ -198,10 +199,10 @@ def log_scene(rec, parts: list, time_columns) -> tuple:
             else:
                 label = f"{br.label}: " if br.key in ends else None
             log_actuator(rec, gear, br, time_columns(br), label)
-        blo, bhi = blo + [dx, 0, 0], bhi + [dx, 0, 0]
+        blo, bhi = blo + [0, dy, 0], bhi + [0, dy, 0]
         lo = blo if lo is None else np.minimum(lo, blo)
         hi = bhi if hi is None else np.maximum(hi, bhi)
-        x_next = bhi[0] + BAG_GAP
+        y_next = bhi[1] + BAG_GAP
     if lo is None:
         lo, hi = np.array([-0.5, -0.5, -0.5]), np.array([0.5, 0.5, 0.5])
     return lo, hi

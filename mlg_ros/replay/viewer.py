@@ -24,7 +24,7 @@ BranchPoint.index) and, when the points carry stamps, ``computed_at``.
 Colours: each branch has one colour, used for its curves, its cursor and its actuator in 3D.
 
 Several bags (``mlg replay BAG1 BAG2 --save OUT.rrd``, :func:`combine`): one recording with every
-bag's gear (side by side along X, each labelled by its file stem), force curves and series, each
+bag's gear (side by side along Y, each labelled by its file stem), force curves and series, each
 branch keyed ``<stem>__<key>`` and labelled ``<stem>: ...``, each bag's lone branch in its own
 colour (BAG_COLOURS). (Two families in different bags: their fold loci are joined across bags.)
 
@@ -121,7 +121,7 @@ def log_series(rec, r: Recording):
         for name, unit, scale, attr in SERIES:
             path = f"series/{name}/{br.key}"
             rec.send_columns(path, times, rr.Scalars.columns(scalars=getattr(br, attr) * scale))
-            rec.log(path, rr.SeriesLines(colors=[br.colour], names=[br.label], widths=[2.0]), static=True)
+            rec.log(path, rr.SeriesLines(colors=[br.colour], names=[curve_label(br, r)], widths=[2.0]), static=True)
     for kind, what in ((FOLD_MAXIMUM, "maxima"), (FOLD_MINIMUM, "minima")):
         folds = sorted((f for f in r.folds if f.kind == kind), key=lambda f: f.theta1)
         if not folds:
@@ -153,6 +153,12 @@ def _lone(r: Recording) -> list:
     """The branches that get a bounding rectangle and an efficiency: those that are neither family
     members nor fold curves."""
     return [b for b in r.branches if not b.is_fold_curve and b not in r.members]
+
+
+def curve_label(br: Branch, r: Recording) -> str:
+    """The label of a branch's curves: a lone branch of one of several bags is named by its bag's
+    file stem alone (its run id is in the notes), any other branch by its label."""
+    return br.bag if br.bag and br in _lone(r) else br.label
 
 
 def plot_axes(r: Recording, cap) -> dict:
@@ -196,7 +202,7 @@ def log_diagram(rec, r: Recording, ax: PlotAxes):
     labelled = _end_members(r) if (r.is_family or hasattr(r, "parts")) else set()
     for br in r.branches:
         _strips(rec, f"plots/force_length/curves/{br.key}", ax, br.actuator_length, br.actuator_force / 1e3,
-                br.colour, br.label if br.key in labelled else None)  # fmt: skip
+                br.colour, curve_label(br, r) if br.key in labelled else None)  # fmt: skip
     folds = [f for f in r.folds if _inside(ax, f.actuator_length, f.actuator_force / 1e3)]
     if folds:
         rec.log("plots/force_length/folds", rr.Points2D(
@@ -296,7 +302,7 @@ def notes_markdown(r: Recording) -> str:
     lines = [f"# {' + '.join(os.path.basename(p.path) for p in getattr(r, 'parts', [r]))}", ""]
     if hasattr(r, "parts"):
         lines += [f"{len(r.parts)} bags compared: force curves and series of every bag (labelled by the bag's "
-                  f"file stem); in 3D every bag's gear, side by side along X in this order.", ""]
+                  f"file stem); in 3D every bag's gear, side by side along Y in this order.", ""]
     if not r.complete:
         lines += [f"**Incomplete recording**: {r.problem}. Showing the {sum(b.n for b in r.branches)} points that "
                   "were read.", ""]  # fmt: skip

@@ -109,13 +109,13 @@ def test_two_bags_in_one_file(bags, dual_bag, dual_gear, tmp_path, capsys):
         xy = r.axes("force_length").from_view(np.array(strip, float))
         np.testing.assert_allclose(xy[:, 1], rec.branches[0].actuator_force / 1e3, atol=1e-3)
     labels = [r.s(f"/plots/force_length/curves/{k}", "LineStrips2D:labels")[0] for k in series]
-    assert labels[0].startswith("branch: ") and labels[1].startswith("dual: ")
+    assert labels == ["branch", "dual"]  # each bag's lone branch named by the bag's file stem
     colours = [r.s(f"/plots/force_length/curves/{k}", "LineStrips2D:colors") for k in series]
     assert colours[0] != colours[1]
     assert {f"/plots/force_length/cursor/{k}" for k in series} <= r.entities
     assert {f"/plots/force_length/efficiency/{k}" for k in series} <= r.entities  # one rectangle per bag
     # every bag's gear in 3D: the first at world/gear, the second (two stays) at world/dual/gear,
-    # at its own kinematics in its frame, moved along X clear of the first gear's box
+    # at its own kinematics in its frame, moved along Y (beside it, seen from -X) clear of the first gear's box
     assert "/world/gear/sidestay" in r.entities and not any(e.startswith("/world/gear/stay2") for e in r.entities)
     (br,) = two.branches
     k2 = kinematics(br.theta1, P.of(dual_gear, 1))
@@ -127,6 +127,6 @@ def test_two_bags_in_one_file(bags, dual_bag, dual_gear, tmp_path, capsys):
 
     lo1, hi1 = scene3d.extent(one.branches[0], one.L1, one.wheel_radius)
     lo2, _ = scene3d.extent(br, two.L1, two.wheel_radius)
-    assert dy == dz == 0 and abs(dx + lo2[0] - (hi1[0] + scene3d.BAG_GAP)) < 1e-5
+    assert dx == dz == 0 and abs(dy + lo2[1] - (hi1[1] + scene3d.BAG_GAP)) < 1e-5
     assert r.s("/world/dual/name", "Points3D:labels") == ["dual"]
     assert "branch.mcap + dual.mcap" in r.s("/notes", "TextDocument:text")[0]
