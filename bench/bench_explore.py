@@ -5,11 +5,14 @@ Runs, in this one command on this machine:
     both folds located), best of 9;
   * N designs (default 2,000) that vary hardpoints (a Latin hypercube over A_X, A_Y, B_s, E_s:
     every design its own branch), serially in this process;
-  * the same designs on a Dask LocalCluster(n_workers=2, threads_per_worker=1) on 127.0.0.1, the
-    cluster's start-up (its worker processes import mlg_solver and load the compiled gear code)
-    included in the wall time and also shown alone;
-and prints the wall times, the speed-up (serial / cluster) as a ratio, the per-design cost beside
-the single-branch cost, and whether both runs wrote identical rows.
+  * the same designs on a Dask LocalCluster(n_workers=2, threads_per_worker=1) on 127.0.0.1 as
+    `mlg explore --workers 2` runs them, the cluster's start-up (its worker processes import
+    mlg_solver and load the compiled gear code) included in the wall time;
+  * the start-up alone, and the designs on that cluster once it runs, with the CPU time of each
+    worker process during the run (the cost of distributing, whatever else runs on the machine);
+and prints the wall times, the speed-ups (serial / cluster) as ratios, the per-design cost beside
+the single-branch cost, and whether every run wrote identical rows. The wall-time ratios need the
+two cores to themselves: the 1-min load average before and after is printed beside them.
 
 Run: .venv/bin/python bench/bench_explore.py [--n 2000] [--chunk 8]
 """
@@ -42,15 +45,24 @@ def same_rows(a, b) -> bool:
                                     for x, y in zip(a, b))  # fmt: skip
 
 
-def cluster_startup_s() -> float:
-    """Start a 2-worker LocalCluster, run one tiny task on each worker, close it."""
+def _cpu():
+    return time.process_time()
+
+
+def on_running_cluster(base, space, out, chunk):
+    """Start a 2-worker LocalCluster and load the compiled code on each worker (start-up, timed),
+    then run the designs on it: (start-up s, ExploreSummary, CPU s of each worker during the run)."""
     from distributed import Client, LocalCluster
 
     t0 = time.perf_counter()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster, Client(cluster) as client:  # fmt: skip
         client.run(lambda: compute_branch(GearParams(), math.radians(89.5), math.radians(89.0)))
-        return time.perf_counter() - t0
+        t_start = time.perf_counter() - t0
+        cpu0 = client.run(_cpu)
+        s = explore(base, space, [], out, lambda *a: dask_results(*a, scheduler=cluster.scheduler_address), chunk=chunk)
+        cpu1 = client.run(_cpu)
+    return t_start, s, [cpu1[w] - cpu0[w] for w in cpu0]
 
 
 def main():
@@ -77,7 +89,8 @@ def main():
         c_serial = time.process_time() - c0
         d = explore(base, space, [], out_d, lambda *a: dask_results(*a, workers=2), chunk=args.chunk)
         identical = same_rows(read_table(out_s), read_table(out_d))
-    t_start = cluster_startup_s()
+        t_start, r, cpu_workers = on_running_cluster(base, space, os.path.join(tmp, "running.parquet"), args.chunk)
+        identical &= same_rows(read_table(out_s), read_table(os.path.join(tmp, "running.parquet")))
 
     print(f"designs: {args.n} (Latin hypercube over {', '.join(r.split('=')[0] for r in RANGES)}), "
           f"{s.n_branches} branches, status {s.status_counts}; {args.chunk} branches per task")  # fmt: skip
@@ -89,8 +102,11 @@ def main():
           f"{c_serial / args.n * 1e3:.1f} ms | {c_serial / args.n / c_branch:.2f}x the single branch (CPU) |")  # fmt: skip
     print(f"| LocalCluster(n_workers=2, threads_per_worker=1), start-up included | {d.elapsed_s:.2f} s | "
           f"{d.elapsed_s / args.n * 1e3:.1f} ms | - | speed-up {s.elapsed_s / d.elapsed_s:.2f}x over serial (wall) |")  # fmt: skip
-    print(f"| its start-up alone (2 workers, compiled code loaded, closed) | {t_start:.2f} s | - | - | - |")
-    print(f"rows identical (serial vs cluster): {identical}; 1-min load average {load0:.2f} before, "
+    print(f"| its start-up alone (2 workers started, compiled code loaded) | {t_start:.2f} s | - | - | - |")
+    print(f"| the same cluster already running | {r.elapsed_s:.2f} s | {r.elapsed_s / args.n * 1e3:.1f} ms | "
+          f"{sum(cpu_workers) / args.n * 1e3:.1f} ms (workers {', '.join(f'{c:.1f}' for c in cpu_workers)} s) | "
+          f"speed-up {s.elapsed_s / r.elapsed_s:.2f}x (wall); worker CPU / serial CPU {sum(cpu_workers) / c_serial:.2f} |")  # fmt: skip
+    print(f"rows identical (serial vs both cluster runs): {identical}; 1-min load average {load0:.2f} before, "
           f"{os.getloadavg()[0]:.2f} after (2 cores; other processes share them)")  # fmt: skip
 
 
