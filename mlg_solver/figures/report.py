@@ -432,7 +432,7 @@ def fig_surface(out, study, frac=0.10) -> FigureFile:
     cs = ax.contourf(TT, PP, np.minimum(_kN(F), f_cap), levels=levels, cmap=cmap, extend="max")
     cb = fig.colorbar(cs, ax=ax, shrink=0.9)
     cb.set_label("F_act [kN]")
-    halo = [patheffects.withStroke(linewidth=4.2, foreground="white")]
+    halo = [patheffects.withStroke(linewidth=4.2, foreground="white", capstyle="butt")]  # no cap over a joined locus
     drawn = set()
     loci_json = {}
     for label, fc in _loci(study, frac):
