@@ -2,8 +2,9 @@
 
 A *design* assigns values to the varied parameters (the names of ``--set`` and ``mlg params``,
 plus the hardpoint coordinates under the gear layout's parameter names ``A_X``, ``B_s``,
-``stay2.E_p``, ...). A *load case* (:class:`LoadCase`) is a set of load overrides: the load
-factor n (gravity scaled by n), ``flow_speed``, ``flow_angle_deg``, ``moment``, ``unlock_force``.
+``stay2.E_p``, ...). A *load case* is a :class:`~mlg_solver.gears.gearfile.LoadCase` (a gear
+file's ``[[case]]`` table, or :func:`parse_case` of a command-line string): gravity scaled by the
+load factor, air speed and flow angle, pure moment, unlock force.
 
 Every (design, case) pair is one row of metrics of its retraction branch. Designs that differ only
 in the actuator (``a``, ``b``, ``psi_d_deg``) share one branch: the sidestay's positions and
@@ -34,7 +35,9 @@ import numpy as np
 
 from mlg_solver.analysis.metrics import DEFAULT_START
 from mlg_solver.analysis.retraction import _check_range, _members_of, _samples, compute_branch
-from mlg_solver.gears.params import GearParams, ParameterError, apply_overrides, split_stay_name
+from mlg_solver.analysis.cases import DEFAULT_CASE
+from mlg_solver.gears.gearfile import CASE_SECTION, SECTIONS, LoadCase
+from mlg_solver.gears.params import GearParams, ParameterError, apply_overrides, finite_number, split_stay_name
 
 ACTUATOR_NAMES = ("a", "b", "psi_d_deg")
 # hardpoint coordinates under the gear layout's parameter names (GearLayout.param_names)
@@ -43,7 +46,6 @@ COORDINATES = {
     "B_x": ("B", 0), "B_s": ("B", 1), "B_p": ("B", 2),
     "E_x": ("E", 0), "E_s": ("E", 1), "E_p": ("E", 2),
 }  # fmt: skip
-CASE_KEYS = ("n", "flow_speed", "flow_angle_deg", "moment", "unlock_force")
 N_GRID = 721  # uniform angles added to each branch's own for the rescaled members (as family)
 
 
@@ -162,45 +164,24 @@ def design_params(base: GearParams, assignments: dict) -> GearParams:
 
 
 # --------------------------------------------------------------------------------------------
-# Load cases
-@dataclass(frozen=True)
-class LoadCase:
-    """A named set of load overrides (keys of CASE_KEYS; n scales gravity)."""
-
-    name: str = "base"
-    loads: tuple = ()  # ((key, value), ...)
-
-    def __post_init__(self):
-        if not self.name or any(c in self.name for c in ",:="):
-            raise ParameterError("case", f"a case name is a non-empty word without , : =, got {self.name!r}")
-        for key, value in self.loads:
-            if key not in CASE_KEYS:
-                raise ParameterError(f"case {self.name}.{key}", f"unknown load; known: {', '.join(CASE_KEYS)}")
-            if not math.isfinite(value):
-                raise ParameterError(f"case {self.name}.{key}", f"must be finite, got {value!r}")
-        n = dict(self.loads).get("n", 1.0)
-        if not n > 0:
-            raise ParameterError(f"case {self.name}.n", f"the load factor must be > 0, got {n!r}")
-
-    def apply(self, base: GearParams) -> GearParams:
-        """The gear under this case: gravity times n, the other loads through ``apply_overrides``."""
-        loads = dict(self.loads)
-        n = loads.pop("n", 1.0)
-        out = apply_overrides(base, loads) if loads else base
-        return out.replace(gravity=base.gravity * n) if n != 1.0 else out
-
-
+# Load cases: LoadCase of the gear files ([[case]] tables), also from the command line
 def parse_case(text: str) -> LoadCase:
-    """``"2.5g:n=2.5,flow_speed=80"`` -> LoadCase('2.5g', (('n', 2.5), ('flow_speed', 80.0)))."""
-    name, _, spec = text.partition(":")
-    loads = []
+    """``"2.5 g:load_factor=2.5,flow_speed=80"`` -> a LoadCase: the name, then the keys of a
+    ``[[case]]`` table (``load_factor``, ``flow_speed``, ``flow_angle_deg``, ``moment``,
+    ``unlock_force``, ``direction``), SI and degrees as in a gear file."""
+    name, _, spec = (s.strip() for s in text.partition(":"))
+    keys = {k.name: k for k in SECTIONS[CASE_SECTION] if k.field.name != "name"}
+    kw: dict = {"name": name}
     for item in filter(None, (s.strip() for s in spec.split(","))):
-        key, _, raw = item.partition("=")
-        try:
-            loads.append((key.strip(), float(raw)))
-        except ValueError:
-            raise ParameterError(f"case {name}.{key.strip()}", f"takes KEY=NUMBER, got {item!r}") from None
-    return LoadCase(name.strip(), tuple(loads))
+        key, _, raw = (s.strip() for s in item.partition("="))
+        k = keys.get(key)
+        if k is None:
+            raise ParameterError(f"case {name}.{key}", f"unknown key; allowed: {', '.join(keys)}")
+        kw[k.field.name] = raw if k.kind == "text" else k.to_si(finite_number(f"case {name}.{key}", raw))
+    try:
+        return LoadCase(**kw)
+    except ParameterError as exc:
+        raise ParameterError(f"case {name}.{exc.field}", str(exc).split(": ", 1)[-1]) from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -491,7 +472,7 @@ def explore(base: GearParams, space: DesignSpace, cases, out: str, results: Call
     import time
 
     t0 = time.perf_counter()
-    cases = list(cases) or [LoadCase()]
+    cases = list(cases) or [DEFAULT_CASE]
     if len({c.name for c in cases}) != len(cases):
         raise ParameterError("case", f"case names must differ, got {[c.name for c in cases]}")
     table_format(out)
@@ -538,8 +519,8 @@ def explore(base: GearParams, space: DesignSpace, cases, out: str, results: Call
 
 
 __all__ = [
-    "ACTUATOR_NAMES", "COORDINATES", "CASE_KEYS", "DesignStatus", "VaryRange", "parse_vary", "Design",
-    "DesignSpace", "design_params", "LoadCase", "parse_case", "ExploreRow", "METRIC_COLUMNS",
+    "ACTUATOR_NAMES", "COORDINATES", "DesignStatus", "VaryRange", "parse_vary", "Design",
+    "DesignSpace", "design_params", "parse_case", "ExploreRow", "METRIC_COLUMNS",
     "COLUMN_UNITS", "columns", "BranchGroup", "RunOptions", "branch_groups", "chunks", "run_group", "run_chunk",
     "serial_results", "dask_results", "read_table", "write_table", "ExploreSummary", "explore",
 ]  # fmt: skip

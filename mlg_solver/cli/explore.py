@@ -43,6 +43,7 @@ def _runner(args):
 
 def cmd_explore(args) -> int:
     from mlg_solver.analysis.explore import DesignSpace, RunOptions, explore, parse_case, parse_vary
+    from mlg_solver.gears.gearfile import read_gear_file
     from mlg_solver.gears.params import ParameterError
 
     try:
@@ -50,7 +51,7 @@ def cmd_explore(args) -> int:
         ranges = tuple(parse_vary(v) for v in args.vary)
         method = "lhs" if args.lhs is not None else "grid"
         space = DesignSpace(ranges, method, args.lhs or 0, args.seed)
-        cases = [parse_case(c) for c in args.case]
+        cases = [*(read_gear_file(args.gear).cases if args.gear else ()), *(parse_case(c) for c in args.case)]
         opts = RunOptions(math.radians(args.from_deg), math.radians(args.to_deg),
                           "start" if args.unlock_from_start else "fixed")  # fmt: skip
         runner = _runner(args)
@@ -107,8 +108,9 @@ def register(sub):
     g.add_argument("--lhs", type=int, metavar="N", help="a Latin hypercube of N designs instead")
     ep.add_argument("--seed", type=int, default=0, help="seed of the Latin hypercube (default 0)")
     ep.add_argument("--case", action="append", default=[], metavar="NAME:KEY=VALUE,...",
-                    help="a load case (repeatable): n (gravity x n), flow_speed [m/s], flow_angle_deg, moment [N m], "
-                    "unlock_force [N]; default one case 'base' (the gear as given)")  # fmt: skip
+                    help="a load case (repeatable), after the --gear file's [[case]] tables, with their keys: "
+                    "load_factor (gravity x n), flow_speed [m/s], flow_angle_deg, moment [N m], unlock_force [N], "
+                    "direction; none at all: one case, the gear's own loads")  # fmt: skip
     ep.add_argument("--out", required=True, metavar="FILE", help="the table: FILE.parquet or FILE.csv")
     ep.add_argument("--workers", type=int, default=1,
                     help="1: serial in this process (default); N >= 2: a Dask LocalCluster of N processes on 127.0.0.1")  # fmt: skip

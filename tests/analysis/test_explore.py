@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 
 from mlg_solver.analysis.explore import (
-    COLUMN_UNITS, DesignSpace, DesignStatus, LoadCase, RunOptions, branch_groups, columns,
+    COLUMN_UNITS, DesignSpace, DesignStatus, RunOptions, branch_groups, columns,
     dask_results, design_params, explore, parse_case, parse_vary, read_table, run_group, write_table,
 )  # fmt: skip
+from mlg_solver.analysis.cases import DEFAULT_CASE, run_case
 from mlg_solver.analysis.metrics import DEFAULT_START
 from mlg_solver.analysis.retraction import compute_branch
 from mlg_solver.cli.main import main
-from mlg_solver.gears.gearfile import load_gear
+from mlg_solver.gears.gearfile import LoadCase, load_gear, read_gear_file
 from mlg_solver.gears.params import DEFAULT_A, GearParams, ParameterError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -36,7 +37,7 @@ def same(r1, r2):
 @pytest.fixture(scope="module")
 def serial_table(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("explore") / "serial.parquet")
-    cases = [LoadCase(), parse_case("n2:n=2")]
+    cases = [DEFAULT_CASE, parse_case("n2:load_factor=2")]
     summary = explore(BASE, SPACE, cases, out)
     return summary, read_table(out)
 
@@ -45,7 +46,7 @@ def test_grid_and_groups_share_branches_of_actuator_only_variants():
     space = DesignSpace((parse_vary("B_s=1.62:1.66:3"), parse_vary("b=0.25:0.35:4"), parse_vary("a=0.28:0.3:2")))
     designs = space.designs()
     assert len(designs) == 24 and [d.id for d in designs] == list(range(24))
-    groups = branch_groups(space.names, designs, [LoadCase(), LoadCase("n2", (("n", 2.0),))])
+    groups = branch_groups(space.names, designs, [DEFAULT_CASE, LoadCase("n2", load_factor=2.0)])
     assert len(groups) == 2 * 3 and all(len(g.designs) == 8 for g in groups)
     assert {g.branch for g in groups} == {(("B_s", v),) for v in np.linspace(1.62, 1.66, 3).tolist()}
     # a row does not depend on which other designs share its branch
@@ -77,7 +78,7 @@ def test_rows_equal_each_designs_own_continuation_branch(serial_table):
     """The shared-branch rescaling gives the metrics of a branch continued for that very design."""
     summary, rows = serial_table
     assert summary.n_branches == 2 * 2 and summary.n_computed == 8
-    for r in (r for r in rows if r["case"] == "base"):
+    for r in (r for r in rows if r["case"] == DEFAULT_CASE.name):
         assert r["status"] == "ok" and r["reason"] == ""
         br = compute_branch(design_params(BASE, {"A_X": r["A_X"], "psi_d_deg": r["psi_d_deg"]}))
         m = br.metrics
@@ -100,7 +101,7 @@ def test_load_factor_scales_every_force_and_the_work(serial_table):
     _, rows = serial_table
     by = {(r["design"], r["case"]): r for r in rows}
     for d in range(4):
-        r1, r2 = by[(d, "base")], by[(d, "n2")]
+        r1, r2 = by[(d, DEFAULT_CASE.name)], by[(d, "n2")]
         for k in ("peak_force", "work", "fold_max_force", "fold_min_force"):
             assert r2[k] == pytest.approx(2 * r1[k], rel=1e-9), k
         for k in ("efficiency", "stroke", "fold_max_theta1_deg", "fold_min_theta1_deg", "peak_theta1_deg"):
@@ -114,16 +115,17 @@ def test_moment_case_changes_the_work_by_moment_times_angle(tmp_path):
     out = str(tmp_path / "m.csv")
     M = 2.0e4
     calls = []
-    explore(BASE, space, [LoadCase(), parse_case(f"m:moment={M}"), parse_case("u:flow_speed=60,flow_angle_deg=10")],
+    explore(BASE, space, [DEFAULT_CASE, parse_case(f"m:moment={M}"), parse_case("u:flow_speed=60,flow_angle_deg=10")],
             out, chunk=1, on_rows=lambda n, todo: calls.append((n, todo)))  # fmt: skip
     assert calls == [(0, 6), (2, 6), (2, 6), (2, 6)]  # progress: the start, then each branch group (one per case)
     by = {(r["design"], r["case"]): r for r in read_table(out)}
     for d in range(2):
-        assert by[(d, "m")]["work"] == pytest.approx(by[(d, "base")]["work"] - M * DEFAULT_START, rel=1e-9)
-        assert by[(d, "m")]["stroke"] == by[(d, "base")]["stroke"]
-        assert by[(d, "u")]["work"] != by[(d, "base")]["work"]  # the drag changes the loads
-    assert parse_case("x:n=2.5,flow_angle_deg=10").apply(BASE).gravity == 2.5 * BASE.gravity
-    assert parse_case("x:flow_angle_deg=10").apply(BASE).flow_angle == pytest.approx(math.radians(10))
+        assert by[(d, "m")]["work"] == pytest.approx(by[(d, DEFAULT_CASE.name)]["work"] - M * DEFAULT_START, rel=1e-9)
+        assert by[(d, "m")]["stroke"] == by[(d, DEFAULT_CASE.name)]["stroke"]
+        assert by[(d, "u")]["work"] != by[(d, DEFAULT_CASE.name)]["work"]  # the drag changes the loads
+    assert parse_case("x:load_factor=2.5,flow_angle_deg=10").apply(BASE).gravity == 2.5 * BASE.gravity
+    assert parse_case("x:flow_angle_deg=10").apply(BASE).flow_angle == math.radians(10)
+    assert parse_case("up: direction=extension").direction == "extension"
 
 
 def test_a_design_that_cannot_assemble_is_a_row_with_the_reason(tmp_path):
@@ -137,7 +139,7 @@ def test_a_design_that_cannot_assemble_is_a_row_with_the_reason(tmp_path):
 
 def test_resume_skips_rows_already_there_and_completes_an_interrupted_run(tmp_path, serial_table):
     _, full = serial_table
-    cases = [LoadCase(), parse_case("n2:n=2")]
+    cases = [DEFAULT_CASE, parse_case("n2:load_factor=2")]
     cols = columns(SPACE.names)
     out = str(tmp_path / "part.csv")
     write_table(out, full[:3], cols)
@@ -167,7 +169,7 @@ def test_resume_skips_rows_already_there_and_completes_an_interrupted_run(tmp_pa
 def test_localcluster_gives_the_serial_rows(tmp_path, serial_table):
     _, full = serial_table
     out = str(tmp_path / "dask.parquet")
-    s = explore(BASE, SPACE, [LoadCase(), parse_case("n2:n=2")], out,
+    s = explore(BASE, SPACE, [DEFAULT_CASE, parse_case("n2:load_factor=2")], out,
                 lambda *a: dask_results(*a, workers=2), chunk=1)  # fmt: skip
     assert s.n_computed == 8
     rows = read_table(out)
@@ -185,10 +187,12 @@ def test_bad_input_names_the_field(tmp_path):
         parse_vary("b=0.3:0.2:2")
     with pytest.raises(ParameterError, match="^b: a grid needs N"):
         DesignSpace((parse_vary("b=0.2:0.3"),))
-    with pytest.raises(ParameterError, match=r"^case c\.wind: unknown load"):
+    with pytest.raises(ParameterError, match=r"^case c\.wind: unknown key; allowed: load_factor"):
         parse_case("c:wind=3")
-    with pytest.raises(ParameterError, match=r"^case c\.n: the load factor must be > 0"):
-        parse_case("c:n=0")
+    with pytest.raises(ParameterError, match=r"^case c\.load_factor: must be > 0"):
+        parse_case("c:load_factor=0")
+    with pytest.raises(ParameterError, match=r"^case c\.flow_speed: must be a number"):
+        parse_case("c:flow_speed=fast")
     with pytest.raises(ParameterError, match="^out: must end in"):
         explore(BASE, SPACE, [], str(tmp_path / "x.txt"))
     assert set(COLUMN_UNITS) >= {"peak_force", "stroke", "work"} and COLUMN_UNITS["peak_force"] == "N"
@@ -196,7 +200,8 @@ def test_bad_input_names_the_field(tmp_path):
 
 def test_cli_writes_the_table_and_rejects_bad_ranges(tmp_path, capsys):
     out = str(tmp_path / "cli.csv")
-    argv = ["explore", "--vary", "b=0.28:0.3:2", "--case", "1g:", "--case", "2g:n=2", "--out", out, "--quiet", "--json"]
+    argv = ["explore", "--vary", "b=0.28:0.3:2", "--case", "1g:", "--case", "2g:load_factor=2", "--out", out, "--quiet",
+            "--json"]  # fmt: skip
     assert main(argv) == 0
     import json
 
@@ -253,3 +258,19 @@ def test_tls_scheduler_runs_the_client_with_certificates_and_refuses_one_without
             Client(addr, timeout="2s")
     assert main(["explore", "--vary", "b=0.28:0.3:2", "--out", out, "--tls-ca-file", ca]) == 2
     assert "--scheduler" in capsys.readouterr().err
+
+
+def test_cases_of_a_gear_file_give_the_rows_of_mlg_cases(tmp_path, capsys):
+    """`mlg explore --gear FILE` runs the file's [[case]] tables; a rescaled design's row equals the
+    case's branch continued for that design by the cases module."""
+    path = os.path.join(ROOT, "gears", "cases_example.toml")
+    cases = read_gear_file(path).cases
+    out = str(tmp_path / "cases.csv")
+    assert main(["explore", "--gear", path, "--vary", "psi_d_deg=10:20:2", "--out", out, "--quiet", "--json"]) == 0
+    rows = read_table(out)
+    assert [r["case"] for r in rows] == [c.name for c in cases] * 2
+    base = load_gear(path)
+    for r, c in zip(rows[len(cases):], cases):  # psi_d = 20 deg: rescaled from the 6 deg branch
+        m = run_case(design_params(base, {"psi_d_deg": 20.0}), c).metrics
+        assert r["peak_force"] == pytest.approx(m.peak_force, rel=1e-9) and r["peak_kind"] == m.peak_kind
+        assert r["work"] == pytest.approx(m.work, rel=1e-9) and r["stroke"] == pytest.approx(m.stroke, rel=1e-12)
