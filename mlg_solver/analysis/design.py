@@ -30,6 +30,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.optimize import minimize
 
 from mlg_solver.analysis.cases import DEFAULT_CASE
 from mlg_solver.analysis.metrics import DEFAULT_START, PeakKind
@@ -395,8 +396,6 @@ def _c_partials(act, names) -> np.ndarray:
 
 
 def _slsqp(ev: DesignEvaluator, x0, f_ref, max_iter=100, tol=1e-10):
-    from scipy.optimize import minimize
-
     x_of, cons, jac = ev.problem(f_ref)
     n = len(x0)
     y0 = np.append((np.asarray(x0) - ev.lo) / (ev.hi - ev.lo), ev.peak(x0) / f_ref)
