@@ -252,6 +252,22 @@ class GearProblem:
             return None
         return _FixedInputs(self, native)
 
+    def native_fold_corrector(self, normalisation_weights):
+        """The compiled corrector of fold curves (gears/corrector.c) in (lam, mu), with the
+        scaled normalisation of v by ``normalisation_weights``; None where it does not apply
+        (mu not given or a path, CasADi's virtual machine, no compiler)."""
+        from mlg_solver.gears.compiled import NativeFoldCorrector
+
+        s_lam, s_mu = self._slots
+        cg = self.model.compiled
+        if s_mu is None or cg.backend != "c" or self.n != self.layout.n_equations:
+            return None
+        try:
+            native = NativeFoldCorrector(cg, self.cols, s_lam, s_mu, normalisation_weights)
+        except (FileNotFoundError, OSError, subprocess.CalledProcessError):
+            return None
+        return _FixedInputs(self, native)
+
     # -- scales for the engine -----------------------------------------------------------------
     def u_scale(self):
         """Typical sizes: 1 m for positions, 1 rad for angles, the gear weight for forces; a
@@ -291,10 +307,16 @@ class _FixedInputs:
 
     def correct(self, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight):
         cg = self._native.gear
-        zb, pb, _w = cg.inputs
+        zb, pb, wb = cg.inputs
         zb[:] = self._problem.z0
         pb[:] = self._problem.vec
+        wb.fill(0.0)
+        cg._wp.fill(0.0)
         return self._native.correct(x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight)
+
+    @property
+    def normal_form(self):
+        return self._native.normal_form
 
 
 _STAY_VARIABLES = frozenset(STAY_STATE_NAMES + STAY_FORCE_NAMES)  # one stay's variable names

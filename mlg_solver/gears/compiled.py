@@ -350,6 +350,64 @@ class NativeCorrector:
         return status, int(self._info[0]), float(self._info[1])
 
 
+class NativeFoldCorrector:
+    """corrector.c's ``mlg_fold_correct`` bound to one CompiledGear's generated Jacobian and
+    second derivative: Newton on the fold system x = (u, v, lam, mu) with the normalisation
+    weights ``nw`` (see the C source); lam and mu each a variable (in z) or a parameter (in p).
+    After a converged :meth:`correct`: :attr:`tangent` and :attr:`normal_form` at the point.
+    The caller writes the fixed values into the gear's input buffers and zeroes its direction
+    buffers (w, wp) first."""
+
+    def __init__(self, gear: "CompiledGear", cols, lam_slot: tuple, mu_slot: tuple, nw):
+        if gear.backend != "c":
+            raise ValueError("the native corrector needs the compiled backend")
+        lib = ctypes.CDLL(str(build_corrector()))
+        self._fn = fn = lib.mlg_fold_correct
+        dp, i64p, ip, vp = (ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong),
+                            ctypes.POINTER(ctypes.c_int), ctypes.c_void_p)  # fmt: skip
+        fn.restype = ctypes.c_int
+        fn.argtypes = ([vp, vp, vp, i64p, dp] * 2 + [dp, dp, dp, ctypes.c_int, i64p, ctypes.c_int, ctypes.c_longlong,
+                       ctypes.c_int, ctypes.c_longlong, dp, dp, dp, ctypes.c_double, dp, ctypes.c_double,
+                       ctypes.c_double, ctypes.c_int, ctypes.c_double, dp, dp, ip, dp, dp, dp, dp, dp, dp])  # fmt: skip
+        self.gear = gear
+        self.n = n = len(cols)
+        if n != gear.layout.n_equations:
+            raise ValueError(f"the corrector needs a square system: {n} unknowns, {gear.layout.n_equations} equations")
+        m, big = n + 1, 2 * n + 2
+        self._cols = np.ascontiguousarray(cols, dtype=np.int64)
+        self._nw = np.ascontiguousarray(nw, dtype=float)
+        self._a, self._piv = np.zeros(m * m), np.zeros(m, dtype=np.intc)
+        self._f, self._g, self._zc = np.zeros(3 * m), np.zeros(3 * n + 2), np.zeros(3 * m)
+        self._start, self.tangent, self._info = np.zeros(big), np.zeros(big), np.zeros(3)
+        self._x, self._row, self._rinv, self._weight = np.zeros(big), np.zeros(big), np.zeros(2 * n + 1), np.zeros(big)
+        ptr = lambda a, t=dp: a.ctypes.data_as(t)  # noqa: E731
+        fixed = []
+        for f in (gear._jac, gear._hess):
+            fixed += [ctypes.cast(f._fn, vp), ctypes.cast(f._arg, vp), ctypes.cast(f._res, vp),
+                      ctypes.cast(f._iw, i64p), f._wp]  # fmt: skip
+        self._fixed = (*fixed, ptr(gear._z), ptr(gear._p), ptr(gear._w), n, ptr(self._cols, i64p),
+                       int(lam_slot[0] == 1), int(lam_slot[1]), int(mu_slot[0] == 1), int(mu_slot[1]), ptr(self._nw))
+        self._xp, self._rowp, self._rinvp, self._weightp = (ptr(a) for a in (self._x, self._row, self._rinv,
+                                                                              self._weight))  # fmt: skip
+        self._bufs = (ptr(self._a), ptr(self._piv, ip), ptr(self._f), ptr(self._g), ptr(self._zc), ptr(self._start),
+                      ptr(self.tangent), ptr(self._info))  # fmt: skip
+        self.normal_form = float("nan")
+
+    def correct(self, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight) -> tuple[int, int, float]:
+        """As :meth:`NativeCorrector.correct`, for x = (u, v, lam, mu)."""
+        self._x[:] = x
+        self._row[:] = row
+        self._rinv[:] = rinv
+        self._weight[:] = weight
+        self.gear.owner = None
+        status = self._fn(*self._fixed, self._xp, self._rowp, rhs, self._rinvp, tol, ctol, max_iter, max_dist,
+                          self._weightp, *self._bufs)  # fmt: skip
+        if status == 0:
+            x[:] = self._x
+            self.normal_form = float(self._info[2])
+        return status, int(self._info[0]), float(self._info[1])
+
+
 _LOCAL = threading.local()
 
 

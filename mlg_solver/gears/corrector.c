@@ -120,3 +120,155 @@ int mlg_correct(generated_fn fn, const double **arg, double **res, casadi_int *i
     }
     return NOT_CONVERGED;
 }
+
+/* b := (LU)^-T b: the transposed system A^T y = b with A's factors (U^T, then L^T, then the
+ * row swaps in reverse). */
+static void lu_solve_t(int m, const double *a, const int *piv, double *b) {
+    for (int k = 0; k < m; ++k) {
+        for (int i = 0; i < k; ++i) b[k] -= a[i + k * m] * b[i];
+        b[k] /= a[k + k * m];
+    }
+    for (int k = m - 1; k >= 0; --k)
+        for (int i = k + 1; i < m; ++i) b[k] -= a[i + k * m] * b[i];
+    for (int k = m - 1; k >= 0; --k) {
+        int p = piv[k];
+        if (p != k) { double t = b[k]; b[k] = b[p]; b[p] = t; }
+    }
+}
+
+/* One generated evaluation's column c of (dR/dz, dR/dp): z's when in_p is 0, else p's. */
+static const double *column(const double *jz, const double *jp, int n_eq, int in_p, casadi_int c) {
+    return (in_p ? jp : jz) + c * n_eq;
+}
+
+/* Fold curves: Newton on the fold system of mlg_solver.numerics.continuation.fold_curves
+ * (FoldCurveProblem with the scaled normalisation), x = (u [n], v [n], lam, mu):
+ *
+ *     G = [R(u, lam, mu); J v; (v . (nw v) - 1) / 2],  and  row . x = rhs,
+ *
+ * by the block elimination of FoldCurveProblem.bordered_solve (the (n + 1) LU of
+ * A = [[J, R_lam], [nw v, 0]], two solves of three columns, a 2 x 2 system), with
+ * B = d(J v)/du, c_lam, c_mu from the generated directional second derivative (hess: input
+ * w = v in z). At the converged point also the tangent (M t = e_last) and the normal-form
+ * coefficient a = (A^-T e_n)[:n] . (B v) / (v . (nw v)) (info[2]).
+ * jarg/jres/jiw/jw and harg/hres/hiw/hw: the generated jac and hess with their buffers;
+ * z, p, wz: the inputs they read (wz zero except where this writes v). */
+int mlg_fold_correct(generated_fn jac, const double **jarg, double **jres, casadi_int *jiw, double *jw,
+                     generated_fn hess, const double **harg, double **hres, casadi_int *hiw, double *hw,
+                     double *z, double *p, double *wz, int n, const casadi_int *cols,
+                     int lam_in_p, casadi_int lam_idx, int mu_in_p, casadi_int mu_idx, const double *nw,
+                     double *x, const double *row, double rhs, const double *rinv, double tol, double ctol,
+                     int max_iter, double max_dist, const double *weight,
+                     double *a, int *piv, double *f, double *g, double *zc, double *start, double *tangent,
+                     double *info) {
+    int m = n + 1, N = 2 * n + 2;
+    memcpy(start, x, (size_t)N * sizeof(double));
+    info[0] = 0.0;
+    info[1] = NAN;
+    info[2] = NAN;
+    double *gv = g;          /* G's v rows and the right-hand sides below reuse the buffers */
+    for (int it = 0; it <= max_iter; ++it) {
+        const double *u = x, *v = x + n;
+        double lam = x[2 * n], mu = x[2 * n + 1];
+        for (int j = 0; j < n; ++j) { z[cols[j]] = u[j]; wz[cols[j]] = v[j]; }
+        if (lam_in_p) p[lam_idx] = lam; else z[lam_idx] = lam;
+        if (mu_in_p) p[mu_idx] = mu; else z[mu_idx] = mu;
+        if (jac(jarg, jres, jiw, jw, 0) != 0 || hess(harg, hres, hiw, hw, 0) != 0) return GENERATED_FAILED;
+        const double *r = jres[0], *jz = jres[1], *jp = jres[2], *hz = hres[0], *hp = hres[1];
+        const double *rl = column(jz, jp, n, lam_in_p, lam_idx), *rmu = column(jz, jp, n, mu_in_p, mu_idx);
+        const double *cl = column(hz, hp, n, lam_in_p, lam_idx), *cmu = column(hz, hp, n, mu_in_p, mu_idx);
+        /* G = [R; J v; N(v)] and its scaled norm */
+        double vnv = 0.0, rn = 0.0;
+        for (int i = 0; i < n; ++i) gv[i] = 0.0;
+        for (int j = 0; j < n; ++j) {
+            const double *col = jz + cols[j] * n;
+            for (int i = 0; i < n; ++i) gv[i] += col[i] * v[j];
+            vnv += nw[j] * v[j] * v[j];
+        }
+        double gN = 0.5 * (vnv - 1.0);
+        for (int i = 0; i < n; ++i) {
+            double e1 = fabs(r[i] * rinv[i]), e2 = fabs(gv[i] * rinv[n + i]);
+            if (!(e1 <= rn)) rn = e1;
+            if (!(e2 <= rn)) rn = e2;
+        }
+        { double e = fabs(gN * rinv[2 * n]); if (!(e <= rn)) rn = e; }
+        info[1] = rn;
+        if (!isfinite(rn)) return NOT_FINITE;
+        double cres = -rhs;
+        for (int j = 0; j < N; ++j) cres += row[j] * x[j];
+        /* A = [[J, R_lam], [nw v, 0]], factored */
+        for (int j = 0; j < n; ++j) {
+            memcpy(a + j * m, jz + cols[j] * n, (size_t)n * sizeof(double));
+            a[n + j * m] = nw[j] * v[j];
+        }
+        memcpy(a + n * m, rl, (size_t)n * sizeof(double));
+        a[n + n * m] = 0.0;
+        if (lu_factor(m, a, piv) != 0) return SINGULAR;
+        int converged = rn <= tol && fabs(cres) <= ctol;
+        /* right-hand side: the residuals (Newton) or e_last (the tangent, once converged) */
+        double b_n = converged ? 0.0 : gN, b_row = converged ? 1.0 : cres;
+        /* f = [[b_u, 0, -R_mu], [0, 1, 0]] -> p = A^-1 f (columns of m) */
+        double *p0 = f, *p1 = f + m, *p2 = f + 2 * m;
+        for (int i = 0; i < n; ++i) { p0[i] = converged ? 0.0 : r[i]; p1[i] = 0.0; p2[i] = -rmu[i]; }
+        p0[n] = 0.0; p1[n] = 1.0; p2[n] = 0.0;
+        lu_solve(m, a, piv, p0); lu_solve(m, a, piv, p1); lu_solve(m, a, piv, p2);
+        /* g = [b_v - K p0, -K p1, -K p2 - c_mu; b_N, 0, 0], K = [B, c_lam] -> q = A^-1 g */
+        double *q0 = zc, *q1 = zc + m, *q2 = zc + 2 * m;
+        for (int i = 0; i < n; ++i) {
+            q0[i] = (converged ? 0.0 : gv[i]) - cl[i] * p0[n];
+            q1[i] = -cl[i] * p1[n];
+            q2[i] = -cl[i] * p2[n] - cmu[i];
+        }
+        for (int j = 0; j < n; ++j) {
+            const double *bj = hz + cols[j] * n;
+            for (int i = 0; i < n; ++i) { q0[i] -= bj[i] * p0[j]; q1[i] -= bj[i] * p1[j]; q2[i] -= bj[i] * p2[j]; }
+        }
+        q0[n] = b_n; q1[n] = 0.0; q2[n] = 0.0;
+        lu_solve(m, a, piv, q0); lu_solve(m, a, piv, q1); lu_solve(m, a, piv, q2);
+        /* e_k = row[:2n+1] . (p_k[:n], q_k[:n], p_k[n]); the 2 x 2 system in (s, dmu) */
+        double e[3];
+        double *pk[3] = {p0, p1, p2}, *qk[3] = {q0, q1, q2};
+        for (int k = 0; k < 3; ++k) {
+            double s = row[2 * n] * pk[k][n];
+            for (int i = 0; i < n; ++i) s += row[i] * pk[k][i] + row[n + i] * qk[k][i];
+            e[k] = s;
+        }
+        double m11 = q1[n], m12 = q2[n], m21 = e[1], m22 = e[2] + row[2 * n + 1];
+        double det = m11 * m22 - m12 * m21;
+        if (!(fabs(det) > 1e-14 * (fabs(m11 * m22) + fabs(m12 * m21))) || !isfinite(det)) return SINGULAR;
+        double r1 = -q0[n], r2 = b_row - e[0];
+        double s = (r1 * m22 - m12 * r2) / det, dmu = (m11 * r2 - m21 * r1) / det;
+        double *dx = converged ? tangent : g + n; /* g + n .. : free once G's v rows are used */
+        for (int i = 0; i < n; ++i) {
+            dx[i] = p0[i] + s * p1[i] + dmu * p2[i];
+            dx[n + i] = q0[i] + s * q1[i] + dmu * q2[i];
+        }
+        dx[2 * n] = p0[n] + s * p1[n] + dmu * p2[n];
+        dx[2 * n + 1] = dmu;
+        if (converged) {
+            double d2 = 0.0, t2 = 0.0;
+            for (int j = 0; j < N; ++j) { double d = x[j] - start[j]; d2 += weight[j] * d * d; t2 += weight[j] * tangent[j] * tangent[j]; }
+            if (max_dist >= 0.0 && sqrt(d2) > max_dist) return TOO_FAR;
+            double norm = sqrt(t2);
+            if (!(norm > 0.0) || !isfinite(norm)) return SINGULAR;
+            for (int j = 0; j < N; ++j) tangent[j] /= norm;
+            /* the normal-form coefficient: w = A^-T e_n (into p0), d2R[v, v] = B v (into q0) */
+            for (int i = 0; i < m; ++i) p0[i] = 0.0;
+            p0[n] = 1.0;
+            lu_solve_t(m, a, piv, p0);
+            for (int i = 0; i < n; ++i) q0[i] = 0.0;
+            for (int j = 0; j < n; ++j) {
+                const double *bj = hz + cols[j] * n;
+                for (int i = 0; i < n; ++i) q0[i] += bj[i] * v[j];
+            }
+            double wd = 0.0;
+            for (int i = 0; i < n; ++i) wd += p0[i] * q0[i];
+            info[2] = wd / vnv;
+            return CONVERGED;
+        }
+        if (it == max_iter) return NOT_CONVERGED;
+        for (int j = 0; j < N; ++j) x[j] -= dx[j];
+        info[0] = it + 1;
+    }
+    return NOT_CONVERGED;
+}

@@ -71,6 +71,15 @@ class FoldCurveProblem:
         self._first = self._second = None
         self._r = self._rmu = None
         self._a = None
+        self._native_nf = None  # ((x bytes, mu), a) of the native corrector's last point
+
+    def native_corrector(self):
+        """The problem's compiled fold corrector (``native_fold_corrector(weights)``) for the
+        scaled normalisation, or None; its normal-form coefficient at each converged point is
+        kept for :meth:`normal_form`."""
+        make = getattr(self.problem, "native_fold_corrector", None)
+        native = make(self._w) if make is not None and self.c is None else None
+        return None if native is None else _NormalFormKept(self, native)
 
     def _row(self, v: np.ndarray) -> np.ndarray:
         return self.c if self.c is not None else self._w * v
@@ -253,6 +262,8 @@ class FoldCurveProblem:
 
     def normal_form(self, x: np.ndarray, mu: float) -> float:
         """a = w . d2R[v, v] / |v|^2 (scaled), w . R_lam = 1: > 0 on maximum folds of lam."""
+        if self._native_nf is not None and self._native_nf[0] == (x.tobytes(), float(mu)):
+            return self._native_nf[1]
         self._first_at(x, mu)
         if self._a is None:
             v = self.split(x)[1]
@@ -268,6 +279,23 @@ class FoldCurveProblem:
                 a = _normal_form(jac, rl, self._w * v, self._d2(x, mu))
             self._a = a / float(v @ (self._w * v))
         return self._a
+
+
+class _NormalFormKept:
+    """A native fold corrector that hands its normal-form coefficient at each converged point to
+    the FoldCurveProblem (the engine's monitor then costs nothing there)."""
+
+    def __init__(self, adapter: FoldCurveProblem, native):
+        self._adapter = adapter
+        self._native = native
+        self.tangent = native.tangent
+
+    def correct(self, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight):
+        out = self._native.correct(x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight)
+        if out[0] == 0:
+            m = x.size - 1
+            self._adapter._native_nf = ((x[:m].tobytes(), float(x[m])), self._native.normal_form)
+        return out
 
 
 def _expand(value, n: int, last: float, name: str) -> tuple[float, ...] | None:
