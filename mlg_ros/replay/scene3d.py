@@ -3,8 +3,9 @@
 Frame: X strut axis, Y retraction direction, Z down (``ViewCoordinates.RIGHT_HAND_Z_DOWN``), metres.
 
 * The strut (link 1) is a rigid body: ``<gear>/strut`` carries a ``Transform3D`` per point, the
-  rotation by Theta1 about X, and its static children are drawn in the strut's own frame (the
-  link O to L1 along its local Y axis, the wheel at its end): the recorded Theta1 moves them.
+  rotation by Theta1 about X, and its children are drawn in the strut's own frame (the link O to
+  L1 along its local Y axis, the wheel at its end, the same at every point): the recorded Theta1
+  moves them.
 * The closed-loop links are logged per point at the recorded joint positions: stay 1 at
   ``<gear>/{sidestay,lockstay,joints}`` (sidestay orange, lockstay green, traces red), stay N at
   ``<gear>/stayN/...`` in its own colours (colours.STAY_COLOURS); the sidestay plane's normal.
@@ -93,13 +94,19 @@ def log_gear(rec, gear: str, br: Branch, L1: float, wheel_radius: float, times):
     """The strut as a rigid body rotated by Theta1 about X, the stays' links per point, the plane normal."""
     import rerun as rr
 
+    n = br.n
     rec.send_columns(f"{gear}/strut", times, rr.Transform3D.columns(
         rotation_axis_angle=[rr.RotationAxisAngle(axis=(1.0, 0.0, 0.0), radians=float(t)) for t in br.theta1]))
-    rec.log(f"{gear}/strut/link", rr.LineStrips3D([[(0.0, 0.0, 0.0), (0.0, L1, 0.0)]], colors=[C_STRUT], radii=0.03,
-                                                  labels=["strut (link 1)"], show_labels=False), static=True)  # fmt: skip
-    rec.log(f"{gear}/strut/wheel", rr.Cylinders3D(
-        centers=[(0.0, L1, 0.0)], lengths=[WHEEL_WIDTH], radii=[wheel_radius], colors=[C_WHEEL], labels=["wheel"],
-        fill_mode="solid", show_labels=False), static=True)  # fmt: skip
+    # the strut's own geometry, constant in its frame; logged at every point (not static) so that
+    # nothing is drawn where the branch has no point yet, as for the links
+    rec.send_columns(f"{gear}/strut/link", times, rr.LineStrips3D.columns(
+        strips=np.broadcast_to([[0.0, 0.0, 0.0], [0.0, L1, 0.0]], (n, 2, 3))))  # fmt: skip
+    rec.log(f"{gear}/strut/link", rr.LineStrips3D.from_fields(colors=[C_STRUT], radii=0.03, labels=["strut (link 1)"],
+                                                              show_labels=False), static=True)  # fmt: skip
+    rec.send_columns(f"{gear}/strut/wheel", times, rr.Cylinders3D.columns(centers=np.tile([0.0, L1, 0.0], (n, 1))))
+    rec.log(f"{gear}/strut/wheel", rr.Cylinders3D.from_fields(
+        lengths=[WHEEL_WIDTH], radii=[wheel_radius], colors=[C_WHEEL], labels=["wheel"], fill_mode="solid",
+        show_labels=False), static=True)  # fmt: skip
     for k, SJ in enumerate(br.stay_joints or [br.joints]):
         log_stay_links(rec, gear, k, SJ, times)
     J = br.joints

@@ -21,7 +21,7 @@ from pathlib import Path
 
 VULKAN_ICD_DIRS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d", "/usr/local/share/vulkan/icd.d")
 LOAD_TIMEOUT = 60.0  # [s] for the viewer to start and to load a recording
-SETTLE = 1.0  # [s] after loading or moving the time cursor, for the views to repaint
+SETTLE = 0.5  # [s] after loading or moving the time cursor, for the views to repaint
 
 
 def viewer_executable() -> str:

@@ -91,8 +91,8 @@ def _key(rrd, prefix="/series/L_act/"):
 
 def _rotate_x(angle, v):
     """R_x(angle) v: the rotation about X by ``angle`` [rad] (right-handed), of one vector v."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([np.full_like(c, v[0]), c * v[1] - s * v[2], s * v[1] + c * v[2]], axis=-1)
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([v[0], c * v[1] - s * v[2], s * v[1] + c * v[2]])
 
 
 def test_branch_entities_and_steps(branch_rrd, branch):
@@ -138,13 +138,13 @@ def test_joints_and_gear_equal_the_solver(branch_rrd, branch):
     assert all(v["axis"] == [1.0, 0.0, 0.0] for v in rot)
     angle = np.array([v["angle"] for v in rot], float)
     np.testing.assert_allclose(angle, branch.theta1, atol=1e-6)  # float32
-    (link,) = r.s("/world/gear/strut/link", "LineStrips3D:strips")
-    assert np.array(link, float)[0].tolist() == [0.0, 0.0, 0.0]
-    tip = _rotate_x(angle, np.array(link, float)[1])
+    link = np.array(r.t("/world/gear/strut/link", "LineStrips3D:strips"), float)[:, 0]  # (n, 2, 3), strut frame
+    assert np.all(link[:, 0] == 0.0)
+    tip = np.array([_rotate_x(a, v) for a, v in zip(angle, link[:, 1])])
     es = np.stack([0 * branch.theta1, np.cos(branch.theta1), np.sin(branch.theta1)], axis=-1)
     assert np.max(np.abs(tip - p.L1 * es)) < 5e-6
-    np.testing.assert_allclose(np.array(r.s("/world/gear/strut/wheel", "Cylinders3D:centers"), float)[0],
-                               [0.0, p.L1, 0.0], atol=1e-6)  # fmt: skip
+    wheel = np.array(r.t("/world/gear/strut/wheel", "Cylinders3D:centers"), float)[:, 0]
+    assert np.max(np.abs(np.array([_rotate_x(a, v) for a, v in zip(angle, wheel)]) - p.L1 * es)) < 5e-6
     # actuator P = b e_s to Q = (0, c, -a): its length is the recorded (solver's) actuator length
     key = _key(r)
     act = np.array(r.t(f"/world/gear/actuator/{key}", "LineStrips3D:strips"), float)[:, 0]
@@ -167,6 +167,18 @@ def test_joints_and_gear_equal_the_solver(branch_rrd, branch):
     # joint traces: B, C, D, E, wheel, P over the branch
     traces = r.s("/world/traces", "LineStrips3D:strips")
     assert len(traces) == 6 and np.max(np.abs(np.array(traces[1]) - k.joints["C"])) < 2e-6
+
+
+def test_3d_labels_only_where_they_inform(branch_rrd):
+    """In 3D only the actuator's force and the folds (two here) are labelled; joints, links,
+    traces, the strut, the wheel and the frame carry names shown on hover only."""
+    r = branch_rrd
+    shown = {c.split(":")[0] for c in r.static.column_names if c.startswith("/world") and c.endswith(":show_labels")
+             and r.static.column(c).to_pylist()[0] == [True]}  # fmt: skip
+    assert shown == {f"/world/gear/actuator/{_key(r)}/force", "/world/folds"}
+    flagged = {c.split(":")[0] for c in r.static.column_names if c.startswith("/world") and c.endswith(":show_labels")}
+    assert {"/world/gear/joints", "/world/gear/sidestay", "/world/gear/lockstay", "/world/traces", "/world/frame",
+            "/world/gear/strut/link", "/world/gear/strut/wheel"} <= flagged - shown  # named, labels off  # fmt: skip
 
 
 def test_force_series_and_curves_equal_the_branch(branch_rrd, branch):

@@ -22,15 +22,15 @@ def _pixels(path) -> np.ndarray:
     return np.asarray(PIL.open(path).convert("RGB"), dtype=np.int16)
 
 
-def _not_blank(img: np.ndarray, what: str):
-    """Content, not one flat colour: many distinct colours and a good share of pixels away from the
-    most common one (the background)."""
+def _not_blank(img: np.ndarray, what: str, min_share=0.01):
+    """Content, not one flat colour: many distinct colours and a share of pixels away from the
+    most common one (the background; the gear's thin links cover about 3 % of the 3D view)."""
     flat = img.reshape(-1, 3)
     colours, counts = np.unique(flat, axis=0, return_counts=True)
     background = colours[np.argmax(counts)]
     share = np.mean(np.any(np.abs(flat - background) > 24, axis=1))
     assert len(colours) > 200, f"{what}: only {len(colours)} colours"
-    assert share > 0.02, f"{what}: {100 * share:.2f} % of the pixels differ from the background"
+    assert share > min_share, f"{what}: {100 * share:.2f} % of the pixels differ from the background"
 
 
 def test_viewer_renders_the_replay(bags, tmp_path):
@@ -46,11 +46,11 @@ def test_viewer_renders_the_replay(bags, tmp_path):
         (rec,) = viewer.state().recordings
         # a paused start at the first point of the Theta1 timeline (the smallest Theta1)
         assert rec.current_timeline == "theta1_mdeg" and rec.current_time == int(th.min())
-        time.sleep(1.0)
+        time.sleep(0.5)  # playing, the cursor would have moved by about 15 frames
         assert viewer.state().recordings[0].current_time == int(th.min()), "the recording plays on its own"
         whole = _pixels(viewer.shot(tmp_path / "viewer.png"))
         assert whole.shape[0] >= 600 and whole.shape[1] >= 800
-        _not_blank(whole, "the viewer")
+        _not_blank(whole, "the viewer", min_share=0.02)
         gear = viewer.view_id("Gear")
         a = _pixels(viewer.shot(tmp_path / "gear_first.png", "theta1_mdeg", first, view_id=gear))
         b = _pixels(viewer.shot(tmp_path / "gear_last.png", "theta1_mdeg", last, view_id=gear))
