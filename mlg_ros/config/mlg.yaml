@@ -68,8 +68,10 @@
     newton.tolerance: 1e-10
     # Newton iteration budget per solve; range [1, 200]; in [1, 200]
     newton.max_iterations: 30
-    # worker threads: requests solved at once (run by main); range [1, 32]; in [1, 32]
+    # executor threads: requests taken and fast ones solved at once (main); range [1, 32]
     executor.threads: 4
+    # threads of the slow pool (MODE_FORCE, own gears): slow requests solved at once; range [1, 16]
+    executor.slow_workers: 2
 
 # sweep_node
 /**/mlg_sweep:

@@ -7,9 +7,10 @@ overrides), ``newton.tolerance`` (scaled residual tolerance, default 1e-10) and
 ``newton.max_iterations`` (default 30) - the defaults of ``mlg solve`` - and ``executor.threads``
 (requests solved at once, default 4).
 
-Requests are served by a MultiThreadedExecutor of ``executor.threads`` threads with the service in
-a reentrant callback group: a slow request (a MODE_FORCE scan, a large gear_toml) occupies one
-worker and never holds up the requests behind it. The service's queues keep
+Requests are taken by a MultiThreadedExecutor of ``executor.threads`` threads with the service in
+a reentrant callback group; fast requests are solved there, slow ones (MODE_FORCE, a request with
+its own gear: :func:`is_slow`) in a bounded pool of ``executor.slow_workers`` threads while the
+executor goes on taking requests, so a slow request never holds up the fast ones behind it. The service's queues keep
 :data:`SERVICE_QOS_DEPTH` requests and responses (reliable), so clients with windows of requests in
 flight lose none (docs/ros_interface.md). ``success`` is true only for a converged solve whose
 state holds finite numbers only; every value of a request is within the bounds of
@@ -28,6 +29,7 @@ e.g. ``--ros-args -p gear.m_wheel:=450.0`` or ``--ros-args --params-file mlg_ros
 from __future__ import annotations
 
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import rclpy
@@ -36,6 +38,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_services_default
+from rclpy.task import Future
 
 from mlg_msgs.srv import SolveEquilibrium
 
@@ -63,6 +66,13 @@ class SolverConfig:
     newton_tolerance: float
     newton_max_iterations: int
     threads: int
+    slow_workers: int
+
+
+def is_slow(request) -> bool:
+    """MODE_FORCE (a scan of the closed form over [0, 90] deg) and requests with their own gear
+    (gear_toml to parse, further stays): the requests served by the slow pool."""
+    return request.mode == SolveEquilibrium.Request.MODE_FORCE or bool(request.gear_toml) or len(request.sidestays) > 0
 
 
 SOLVER_PARAMETERS = gear_parameter_specs() + [
@@ -70,8 +80,10 @@ SOLVER_PARAMETERS = gear_parameter_specs() + [
                   "in [1e-14, 1e-6]", float_range=(1e-14, 1e-6)),  # fmt: skip
     ParameterSpec("newton.max_iterations", 30, "Newton iteration budget per solve", "in [1, 200]",
                   int_range=(1, 200)),  # fmt: skip
-    ParameterSpec("executor.threads", 4, "worker threads: requests solved at once (run by main)", "in [1, 32]",
+    ParameterSpec("executor.threads", 4, "executor threads: requests taken and fast ones solved at once (main)",
                   int_range=(1, 32)),  # fmt: skip
+    ParameterSpec("executor.slow_workers", 2, "threads of the slow pool (MODE_FORCE, own gears): slow requests "
+                  "solved at once", int_range=(1, 16)),  # fmt: skip
 ]
 
 
@@ -81,6 +93,7 @@ def _build_config(values: dict) -> SolverConfig:
         newton_tolerance=positive("newton.tolerance", values["newton.tolerance"]),
         newton_max_iterations=positive_int("newton.max_iterations", values["newton.max_iterations"]),
         threads=positive_int("executor.threads", values["executor.threads"]),
+        slow_workers=positive_int("executor.slow_workers", values["executor.slow_workers"]),
     )
 
 
@@ -90,6 +103,7 @@ class SolverNode(Node):
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop("node_name", NODE_NAME), **kwargs)
         self._settings = FrozenParameters(self, SOLVER_PARAMETERS, _build_config)
+        self._slow = ThreadPoolExecutor(max_workers=self.config.slow_workers, thread_name_prefix="mlg_slow")
         self._service = self.create_service(SolveEquilibrium, SERVICE_NAME, self._on_solve, qos_profile=SERVICE_QOS,
                                             callback_group=ReentrantCallbackGroup())  # fmt: skip
         self.get_logger().info(f"serving {self._service.srv_name}")
@@ -98,7 +112,23 @@ class SolverNode(Node):
     def config(self) -> SolverConfig:
         return self._settings.config
 
-    def _on_solve(self, request, response):
+    def destroy_node(self):
+        self._slow.shutdown(wait=True, cancel_futures=True)
+        return super().destroy_node()
+
+    async def _on_solve(self, request, response):
+        """The service callback: fast requests are answered in the executor's thread; slow ones
+        (:func:`is_slow`) in the bounded slow pool while the executor thread goes on taking
+        requests, so requests queued behind slow ones are not held up."""
+        if not is_slow(request) or self.executor is None:
+            return self.answer(request, response)
+        done = Future(executor=self.executor)
+        done.add_done_callback(lambda _f: None)  # completing it then wakes the executor
+        self._slow.submit(lambda: done.set_result(self.answer(request, response)))
+        return await done
+
+    def answer(self, request, response):
+        """The response to ``request`` (any request: nothing in it raises out of here)."""
         config = self._settings.config
         params = None
         try:

@@ -28,7 +28,7 @@ pytest.importorskip("rclpy")
 pytest.importorskip("mlg_msgs")
 
 from _ros_helpers import (  # noqa: E402
-    NodeProcess, hostile_request, mlg_json, ros2_run_executable, ros_subprocess_env, run_goal, send_goal, wait_for,
+    NodeProcess, mlg_json, ros2_run_executable, ros_subprocess_env, run_goal, send_goal, wait_for,
     wait_future,
 )  # fmt: skip
 from action_msgs.msg import GoalStatus  # noqa: E402
@@ -36,6 +36,7 @@ from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from mlg_msgs.action import Sweep  # noqa: E402
+from mlg_ros.client.fuzz import hostile_request  # noqa: E402
 from mlg_msgs.msg import Sidestay  # noqa: E402
 from mlg_msgs.srv import SolveEquilibrium  # noqa: E402
 from mlg_ros import config as ros_config  # noqa: E402
@@ -149,29 +150,30 @@ def test_success_means_finite_numbers_within_tolerance():
 
 
 # --- no starvation, nothing lost -------------------------------------------------------------------
-SLOW_THETA = 0.6180339887
-
-
-def test_a_slow_request_does_not_hold_up_a_fast_one(inproc, solve_client, monkeypatch):
+def test_slow_requests_do_not_hold_up_fast_ones(inproc, solve_client, monkeypatch):
+    """Six MODE_FORCE requests held inside the solver (its slow pool full, four more queued behind
+    it): a MODE_THETA request sent after them is answered while they are all still pending."""
     real = compute.solve_equilibrium
-    release, entered = threading.Event(), threading.Event()
+    release = threading.Event()
+    entered = threading.Semaphore(0)
 
-    def solve(params, theta1, **kw):
-        if theta1 == SLOW_THETA:
-            entered.set()
+    def solve(params, theta1, *, mode="theta", **kw):
+        if mode == "force":
+            entered.release()
             assert release.wait(TIMEOUT)
-        return real(params, theta1, **kw)
+        return real(params, theta1, mode=mode, **kw)
 
     monkeypatch.setattr(compute, "solve_equilibrium", solve)
     client = inproc.solve_client
-    slow = client.call_async(Req(theta1=SLOW_THETA))
+    slow = [client.call_async(Req(mode=Req.MODE_FORCE, theta1=1.0, actuator_force=2e5)) for _ in range(6)]
     try:
-        assert entered.wait(TIMEOUT), "the slow request never started"
-        fast = wait_future(client.call_async(Req(theta1=0.7)), TIMEOUT, "the fast response while the slow one runs")
-        assert fast.success and not slow.done()
+        for _ in range(inproc.solver.config.slow_workers):
+            assert entered.acquire(timeout=TIMEOUT), "the slow requests never started"
+        fast = wait_future(client.call_async(Req(theta1=0.7)), TIMEOUT, "the fast response behind the slow ones")
+        assert fast.success and not any(f.done() for f in slow)
     finally:
         release.set()
-    assert wait_future(slow, TIMEOUT, "the slow response").success
+    assert all(wait_future(f, TIMEOUT, "a slow response").success for f in slow)
 
 
 def test_force_mode_follows_the_cli_rule_and_lists_other_roots_on_request(capsys, solve_client):
@@ -317,10 +319,10 @@ def test_fuzz_2000_hostile_requests_in_process(inproc):
     success is a finite converged state, and the node answers the reference request afterwards."""
     solver = inproc.solver
     rng = random.Random(20261216)
-    reference = solver._on_solve(Req(theta1=0.7), SolveEquilibrium.Response())
+    reference = solver.answer(Req(theta1=0.7), SolveEquilibrium.Response())
     failures = 0
     for _ in range(2000):
-        response = solver._on_solve(hostile_request(rng), SolveEquilibrium.Response())
+        response = solver.answer(hostile_request(rng), SolveEquilibrium.Response())
         assert isinstance(response.message, str) and response.message
         if response.success:
             s = response.state
@@ -332,5 +334,5 @@ def test_fuzz_2000_hostile_requests_in_process(inproc):
             failures += 1
             assert ": " in response.message and "internal error" not in response.message, response.message
     assert failures > 1200  # mostly hostile
-    again = solver._on_solve(Req(theta1=0.7), SolveEquilibrium.Response())
+    again = solver.answer(Req(theta1=0.7), SolveEquilibrium.Response())
     assert again.success and again.state.actuator_force == reference.state.actuator_force

@@ -17,7 +17,7 @@ pytest.importorskip("rclpy")
 pytest.importorskip("mlg_msgs")
 
 from _ros_helpers import (  # noqa: E402
-    assert_close, assert_same_equilibrium, hostile_request, mcap_ros2_messages, mlg_json, rosbags_messages, run_goal,
+    assert_close, assert_same_equilibrium, mcap_ros2_messages, mlg_json, rosbags_messages, run_goal,
     same_point, send_goal, wait_for, wait_future,
 )
 from action_msgs.msg import GoalStatus  # noqa: E402
@@ -25,6 +25,7 @@ from mcap.reader import make_reader  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from mlg_msgs.action import Sweep  # noqa: E402
+from mlg_ros.client.fuzz import hostile_request  # noqa: E402
 from mlg_msgs.msg import ActuatorGeometry, Fold  # noqa: E402
 from mlg_msgs.srv import SolveEquilibrium  # noqa: E402
 from mlg_ros.bags.layout import resolve_bag  # noqa: E402
