@@ -16,7 +16,8 @@ Reads the MCAP file with :func:`mlg_ros.bags.reader.read_bag` (no ROS graph, no 
   family's parameter (paper Figs. 8-13). A family whose largest member dwarfs the others
   (:func:`mlg_ros.replay.plot2d.force_cap`) has a capped force axis, and only its end members
   are labelled.
-* ``notes`` (a summary document) and ``log`` (text log; a warning when the file is incomplete).
+* ``notes`` (a summary document) and ``log`` (text log at the first point; a warning when the file is
+  incomplete).
 
 Timelines: ``theta1_mdeg`` (Theta1 in millidegrees: the blueprint's timeline, opened paused at its
 first point, the smallest Theta1), ``step`` (the point's position in the file: for one branch,
@@ -392,8 +393,10 @@ def log_recording(rec, r: Recording) -> Layout:
     level = rr.TextLogLevel.INFO if r.complete else rr.TextLogLevel.WARN
     msg = (f"read {sum(b.n for b in r.branches)} branch points in {len(r.branches)} branch(es) from {r.path}"
            + ("" if r.complete else f"; INCOMPLETE: {r.problem}"))  # fmt: skip
-    rec.log("log", rr.TextLog(msg, level=level), static=True)
     th = np.concatenate([theta1_mdeg(b.theta1) for b in r.branches]) if r.branches else np.array([0, 90_000])
+    # at the first point of each timeline, not static: rerun's text-log view lists no static entry
+    rec.send_columns("log", [rr.TimeColumn(TIMELINE, sequence=[int(th.min())]), rr.TimeColumn("step", sequence=[0])],
+                     rr.TextLog.columns(text=[msg], level=[level]))  # fmt: skip
     return Layout(axes, box, cap, (int(th.min()), int(th.max())))
 
 

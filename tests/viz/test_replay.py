@@ -47,6 +47,11 @@ class Rrd:
         self.entities = {name.split(":")[0] for name in self.static.column_names + self.steps.column_names if
                          name.startswith("/")}  # fmt: skip
 
+    def log(self, component):
+        """The text log's entries (logged at the first point of the timelines)."""
+        return [v[0] for v in self.store.reader("step").to_arrow_table().column(f"/log:TextLog:{component}").to_pylist()
+                if v]  # fmt: skip
+
     def s(self, entity, component):
         """A static component (its one value)."""
         return self.static.column(f"{entity}:{component}").to_pylist()[0]
@@ -306,7 +311,7 @@ def test_camera_frames_the_gear(bags):
 def test_notes_complete(branch_rrd):
     text = branch_rrd.s("/notes", "TextDocument:text")[0]
     assert "Incomplete" not in text and "branch.mcap" in text and "Z down" in text
-    assert branch_rrd.s("/log", "TextLog:level") == ["INFO"]
+    assert branch_rrd.log("level") == ["INFO"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -418,7 +423,7 @@ def test_truncated_file(bags, branch, tmp_path, fraction):
     assert mlg(["replay", str(bag), "--save", str(out)]) == 0
     r = Rrd(out)
     assert len(r.steps) == k
-    assert r.s("/log", "TextLog:level") == ["WARN"] and "INCOMPLETE" in r.s("/log", "TextLog:text")[0]
+    assert r.log("level") == ["WARN"] and "INCOMPLETE" in r.log("text")[0]
     assert "Incomplete recording" in r.s("/notes", "TextDocument:text")[0]
 
 
@@ -428,7 +433,7 @@ def test_file_with_no_complete_chunk(bags, tmp_path):
     assert not rec.complete and rec.branches == []
     out = tmp_path / "head.rrd"
     assert mlg(["replay", str(bag), "--save", str(out)]) == 0
-    assert "INCOMPLETE" in Rrd(out).s("/log", "TextLog:text")[0]
+    assert "INCOMPLETE" in Rrd(out).log("text")[0]
 
 
 def test_default_output_and_bad_input(bags, tmp_path, capsys):
