@@ -55,9 +55,12 @@ def _free_port() -> int:
 
 
 class HeadlessViewer:
-    """A headless rerun viewer on 127.0.0.1 for the life of a ``with`` block; ended by its PID."""
+    """A headless rerun viewer on 127.0.0.1 for the life of a ``with`` block; ended by its PID.
+    ``size``: the viewer's resolution in points, e.g. "1280x720" (software rendering costs in
+    proportion to the pixels; rerun's default is 1920x1080)."""
 
-    def __init__(self):
+    def __init__(self, size: str | None = None):
+        self.size = size
         self.port = _free_port()
         self.home = tempfile.TemporaryDirectory(prefix="mlg_rerun_")
         self.proc = None
@@ -72,7 +75,8 @@ class HeadlessViewer:
         self.log = open(os.path.join(self.home.name, "viewer.log"), "w")  # noqa: SIM115 - closed in __exit__
         self.proc = subprocess.Popen(
             [viewer_executable(), "--headless", "--bind", "127.0.0.1", "--port", str(self.port),
-             "--hide-welcome-screen"], stdout=self.log, stderr=subprocess.STDOUT, env=env)  # fmt: skip
+             "--hide-welcome-screen", *(["--window-size", self.size] if self.size else [])],
+            stdout=self.log, stderr=subprocess.STDOUT, env=env)  # fmt: skip
         t0 = time.monotonic()
         while True:
             try:

@@ -41,7 +41,7 @@ def test_viewer_renders_the_replay(bags, tmp_path):
     (br,) = load_recording(bags["branch"]).branches
     th = theta1_mdeg(br.theta1)
     first, last = int(th[0]), int(th[-1])  # the retraction: the gear down, then up
-    with HeadlessViewer() as viewer:
+    with HeadlessViewer(size="1280x720") as viewer:
         viewer.open(rrd)
         (rec,) = viewer.state().recordings
         # a paused start at the first point of the Theta1 timeline (the smallest Theta1)
@@ -49,7 +49,7 @@ def test_viewer_renders_the_replay(bags, tmp_path):
         time.sleep(0.5)  # playing, the cursor would have moved by about 15 frames
         assert viewer.state().recordings[0].current_time == int(th.min()), "the recording plays on its own"
         whole = _pixels(viewer.shot(tmp_path / "viewer.png"))
-        assert whole.shape[0] >= 600 and whole.shape[1] >= 800
+        assert whole.shape[:2] == (720, 1280)
         _not_blank(whole, "the viewer", min_share=0.02)
         gear = viewer.view_id("Gear")
         a = _pixels(viewer.shot(tmp_path / "gear_first.png", "theta1_mdeg", first, view_id=gear))
