@@ -2,7 +2,6 @@
 directory, analytics off), and sweeps recorded to MCAP with the real recorder
 (mlg_ros.bags.recorder.BagRecorder) driven without a ROS graph, as the sweep node drives it."""
 
-import json
 import math
 import os
 import shutil
@@ -35,44 +34,15 @@ def private_rerun_home(tmp_path_factory):
 
 
 def record_sweep(spec, path, chunk_size=4096, run_id="20261214T000000.000000Z_test"):
-    """Run ``spec`` (mlg_ros.nodes.compute.SweepSpec) and record it as the sweep node does: the three
-    topics, the run ids (``run_id`` or ``run_id/k`` for family members), an ``mlg_run`` metadata
-    record with the parameters; the bag is closed (summary and footer) at the end. ``path``: the
-    MCAP file to write (``d/x.mcap``: the bag is the run directory ``d/x/`` holding ``x.mcap``);
-    returns the MCAP file's path."""
+    """Run ``spec`` (mlg_ros.nodes.compute.SweepSpec) and record it as the sweep node does
+    (mlg_ros.replay.samples.record_sweep: the three topics, the run ids, the mlg_run metadata;
+    closed). ``path``: the MCAP file to write (``d/x.mcap``: the bag is the run directory ``d/x/``
+    holding ``x.mcap``); returns the MCAP file's path."""
     pytest.importorskip("rclpy")
     pytest.importorskip("mlg_msgs")
-    from mlg_msgs.msg import BranchPoint, BranchSummary, Fold
-    from rclpy.qos import QoSProfile
+    from mlg_ros.replay.samples import record_sweep as record
 
-    from mlg_ros.nodes import compute
-    from mlg_ros.messages import convert
-    from mlg_ros.bags.recorder import BagRecorder, TopicSpec
-
-    topics = [TopicSpec(TOPICS[0], BranchPoint, QoSProfile(depth=1000)),
-              TopicSpec(TOPICS[1], Fold, QoSProfile(depth=100)),
-              TopicSpec(TOPICS[2], BranchSummary, QoSProfile(depth=100))]
-    params = convert.message_to_dict(convert.gear_parameters_msg(spec.params))
-    meta = {"run_id": run_id, "kind": spec.kind.value, "parameter_name": spec.parameter_name,
-            "fold_kind": spec.fold_kind if spec.kind is compute.SweepKind.FOLD_CURVE else "",
-            "parameters_json": json.dumps(params)}  # fmt: skip
-    multi = spec.kind in (compute.SweepKind.FAMILY_PSI_D, compute.SweepKind.FAMILY_B)
-    clock = [1_765_700_000_000_000_000]
-    with BagRecorder(Path(path).with_suffix(""), topics, meta, chunk_size=chunk_size) as rec:
-
-        def emit(event):
-            clock[0] += 1_000_000
-            bid = f"{run_id}/{getattr(event, 'branch', 0)}" if multi else run_id
-            if isinstance(event, compute.SweepPoint):
-                rec.write(TOPICS[0], convert.branch_point_msg(event, bid, clock[0]), clock[0])
-            elif isinstance(event, compute.SweepFold):
-                rec.write(TOPICS[1], convert.fold_msg(event, bid), clock[0])
-            elif isinstance(event, compute.SweepBranchEnd):
-                rec.write(TOPICS[2], convert.summary_msg(event, bid), clock[0])
-
-        outcome = compute.run_sweep(spec, emit)
-    assert outcome.success, outcome.message
-    return rec.mcap_path
+    return record(spec, Path(path).with_suffix(""), chunk_size, run_id)
 
 
 @pytest.fixture(scope="session")
