@@ -19,6 +19,8 @@
 #   5. compiled  the generated C of the gear equations for 1 and 2 sidestays, compiled once into
 #                <venv>/share/mlg/compiled (python -m mlg_solver.gears.compiled; cached by a hash
 #                of the equations' source, so this is a no-op when nothing changed)
+#   6. vulkan    Mesa's software Vulkan (apt: mesa-vulkan-drivers libvulkan1) for the viewer
+#                screenshots, when running as root with apt and it is missing
 #
 # Options (or the environment variables in brackets, set to 1):
 #   --with-colcon   [MLG_WITH_COLCON]  also install colcon (colcon-core, colcon-ros), used by the
@@ -254,6 +256,26 @@ phase_start compiled
 if [[ -f "$ROOT/mlg_solver/gears/compiled.py" ]]; then
   "$VENV/bin/python" -m mlg_solver.gears.compiled 1 2 | sed 's/^/[bootstrap] compiled: /'
   phase_end compiled "1 and 2 stays ready"
+fi
+
+# --- 6. vulkan: software rendering for the rerun viewer's screenshots ------------------------
+# make screenshots and tests/viz/test_screenshots.py run the real viewer headless, on Mesa's
+# software Vulkan (llvmpipe). Installed with apt when this runs as root and it is missing;
+# elsewhere the screenshot test is skipped and says why.
+phase_start vulkan
+if ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1' && compgen -G '/usr/share/vulkan/icd.d/*.json' >/dev/null; then
+  phase_end vulkan "present"
+elif [[ "$(id -u)" == 0 ]] && command -v apt-get >/dev/null; then
+  log "vulkan: installing mesa-vulkan-drivers libvulkan1 (software Vulkan for the viewer screenshots)"
+  if { DEBIAN_FRONTEND=noninteractive apt-get install -y -q mesa-vulkan-drivers libvulkan1 >/dev/null 2>&1 \
+       || { apt-get update -q >/dev/null 2>&1 \
+            && DEBIAN_FRONTEND=noninteractive apt-get install -y -q mesa-vulkan-drivers libvulkan1 >/dev/null 2>&1; }; }; then
+    phase_end vulkan "installed with apt"
+  else
+    phase_end vulkan "apt failed: the screenshot test will be skipped"
+  fi
+else
+  phase_end vulkan "absent (not root or no apt): the screenshot test will be skipped"
 fi
 
 # --- optional: regenerate the constraints from this venv -------------------------------------
