@@ -22,6 +22,11 @@ tolerances, and report wall time, point count, model-call counts and the folds o
     parsed. Its "compute" time (first model callback to last PVLS call, measured in the child) is
     printed too, to separate that fixed overhead from the continuation proper.
 
+Ours is timed twice: through the wrapper (both engines calling the same Python callbacks: the
+algorithms compared), and on the product's path (GearProblem itself with the same scaled norm,
+residual scale and tolerances: its compiled corrector does Newton and the tangent of each step in
+one C call over the generated code). The folds of both are compared with AUTO's.
+
 bifpy is not a project dependency; without it this script prints how to install it and exits 0.
 
 Run:  <python with bifpy> bench/bench_auto.py [--repeat 3]
@@ -132,6 +137,16 @@ def run_ours(g: ScaledGear, x0, p0, ds_max=OURS_DS_MAX):
     opts = ContinuationOptions(ds=min(OURS_DS, ds_max), ds_max=ds_max, newton_tol=NEWTON_TOL, fold_tol=1e-10,
                                state_bounds=((THETA1_U, 0.0, THETA_START),), max_steps=5000)
     return run_continuation(g, x0, p0, opts, direction=-1)
+
+
+def run_ours_native(g: ScaledGear, x0, p0, ds_max=OURS_DS_MAX):
+    """The product's path: GearProblem itself (its compiled corrector: Newton and the tangent of a
+    step in one C call) with the same scaled norm, residual scale, tolerances and stop as the
+    wrapper gives both engines (u_scale = s_u, lam_scale = s_l, residual_scale = 1 / w)."""
+    opts = ContinuationOptions(ds=min(OURS_DS, ds_max), ds_max=ds_max, newton_tol=NEWTON_TOL, fold_tol=1e-10,
+                               state_bounds=((THETA1_U, 0.0, THETA_START),), max_steps=5000,
+                               u_scale=tuple(g.su), lam_scale=g.sl, residual_scale=tuple(1.0 / g.w))  # fmt: skip
+    return run_continuation(g.pr, g.su * x0, g.sl * p0, opts, direction=-1)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -249,11 +264,14 @@ def main():
           f"median of {args.repeat} runs each")
     run_ours(g, x0, p0, args.ds_max_ours)  # warm-up (imports, caches)
     # Interleaved runs, so that load from other processes hits both engines alike.
-    w_ours, cpu_ours, w_auto, cpu_auto, compute = [], [], [], [], []
+    run_ours_native(g, x0, p0, args.ds_max_ours)
+    w_ours, cpu_ours, w_auto, cpu_auto, compute, w_nat = [], [], [], [], [], []
     for _ in range(args.repeat):
         wall, cpu, br, c_ours = timed(lambda: run_ours(g, x0, p0, args.ds_max_ours))
         w_ours.append(wall)
         cpu_ours.append(cpu)
+        wall, _cpu, br_nat, _c = timed(lambda: run_ours_native(g, x0, p0, args.ds_max_ours))
+        w_nat.append(wall)
         wall, cpu, res, c_auto = timed(lambda: run_auto(g, x0, p0, args.ds_max_auto))
         w_auto.append(wall)
         cpu_auto.append(cpu)
@@ -278,6 +296,15 @@ def main():
               f"  located={f.located}; sigma_min/sigma_max(G_x) = {sv[-1] / sv[0]:.1e}, "
               f"|G|_inf = {f.residual_norm:.1e}")
 
+    t_nat = med(w_nat)
+    nat_native = g.pr.native_corrector() is not None
+    print(f"\nours, the product's path (GearProblem, compiled corrector {'on' if nat_native else 'NOT available'}): "
+          f"{len(br_nat.lam)} points, wall median {t_nat:.3f} s (runs: {', '.join(f'{t:.3f}' for t in w_nat)})")
+    for f in br_nat.folds:
+        twin = min(br.folds, key=lambda h: abs(h.lam * g.sl - f.lam))
+        print(f"         fold {f.kind:7s}: F_act = {f.lam!r} N (rel diff to the wrapper's "
+              f"{abs(f.lam - twin.lam * g.sl) / abs(f.lam):.1e})")
+
     # -- AUTO's branch
     pts = [p for b in res.branches for p in b.points]
     n_auto = len(pts)
@@ -300,14 +327,18 @@ def main():
               f"|G|_inf = {np.max(np.abs(g.residual(x, p))):.1e}")
 
     # -- comparison
-    print("\ncomparison (goals: ours >= 2x faster than AUTO through bifpy; folds agree to 1e-8 relative)")
+    print("\ncomparison (goals: the product's path >= 10x faster than AUTO through bifpy; folds agree to 1e-8 "
+          "relative)")
     ratio = t_auto / t_ours
     cratio = med(cpu_auto) / med(cpu_ours)
     print(f"  speed (wall, whole auto.run() incl. fork): AUTO / ours = {t_auto:.3f} / {t_ours:.3f} = {ratio:.2f}x  "
-          f"[{'MET' if ratio >= 2.0 else 'NOT MET'}]")
+          "(both engines calling the same Python callbacks)")
     print(f"  speed (CPU time):                          AUTO / ours = {med(cpu_auto):.3f} / {med(cpu_ours):.3f} "
           f"= {cratio:.2f}x")
     print(f"  speed (AUTO compute only, no fork/parse):  AUTO / ours = {compute_auto / t_ours:.2f}x")
+    print(f"  speed, the product's path (wall):           AUTO / ours = {t_auto:.3f} / {t_nat:.3f} = "
+          f"{t_auto / t_nat:.2f}x  [{'MET' if t_auto / t_nat >= 10.0 else 'NOT MET'}] "
+          f"(AUTO compute only: {compute_auto / t_nat:.2f}x)")
     print(f"  model evaluations (residual + Jacobian + dF/dF_act triples): ours {c_ours[0]}, AUTO {c_auto[0]} "
           f"(ratio {c_auto[0] / c_ours[0]:.2f})")
     print(f"  points: ours {n_ours}, AUTO {n_auto}")

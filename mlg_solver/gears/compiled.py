@@ -290,6 +290,17 @@ def build_corrector(directory: Path | None = None) -> Path:
     return target
 
 
+_CORRECTOR_LIB = {}
+
+
+def corrector_library() -> ctypes.CDLL:
+    """corrector.c's library (built if needed), loaded once per process."""
+    lib = _CORRECTOR_LIB.get("lib")
+    if lib is None:
+        lib = _CORRECTOR_LIB["lib"] = ctypes.CDLL(str(build_corrector()))
+    return lib
+
+
 class NativeCorrector:
     """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated Jacobian (its input
     and output buffers) for one selection of unknowns: ``cols`` (indices in z of u), lam in z
@@ -300,7 +311,7 @@ class NativeCorrector:
     def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int):
         if gear.backend != "c":
             raise ValueError("the native corrector needs the compiled backend")
-        lib = ctypes.CDLL(str(build_corrector()))
+        lib = corrector_library()
         self._fn = fn = lib.mlg_correct
         dp, i64p, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(ctypes.c_int)
         fn.restype = ctypes.c_int
@@ -361,7 +372,7 @@ class NativeFoldCorrector:
     def __init__(self, gear: "CompiledGear", cols, lam_slot: tuple, mu_slot: tuple, nw):
         if gear.backend != "c":
             raise ValueError("the native corrector needs the compiled backend")
-        lib = ctypes.CDLL(str(build_corrector()))
+        lib = corrector_library()
         self._fn = fn = lib.mlg_fold_correct
         dp, i64p, ip, vp = (ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong),
                             ctypes.POINTER(ctypes.c_int), ctypes.c_void_p)  # fmt: skip

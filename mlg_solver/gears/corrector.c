@@ -19,7 +19,9 @@ typedef int (*generated_fn)(const double **arg, double **res, casadi_int *iw, do
 
 enum { CONVERGED = 0, NOT_CONVERGED = 1, NOT_FINITE = 2, SINGULAR = 3, TOO_FAR = 4, GENERATED_FAILED = 5 };
 
-/* LU with partial pivoting of the column-major m x m matrix a, in place; 0 or SINGULAR. */
+/* LU with partial pivoting of the column-major m x m matrix a, in place; 0 or SINGULAR.
+ * (Plain loops: for these sizes, 40 to 150, faster here than scipy's OpenBLAS getrf/getrs
+ * called through their pointers, measured A/B in one process.) */
 static int lu_factor(int m, double *a, int *piv) {
     for (int k = 0; k < m; ++k) {
         int p = k;
@@ -56,6 +58,11 @@ static void lu_solve(int m, const double *a, const int *piv, double *b) {
         b[k] /= a[k + k * m];
         for (int i = 0; i < k; ++i) b[i] -= a[i + k * m] * b[k];
     }
+}
+
+/* nrhs right-hand sides, stored one after the other (m each). */
+static void lu_solve_many(int m, const double *a, const int *piv, double *b, int nrhs) {
+    for (int k = 0; k < nrhs; ++k) lu_solve(m, a, piv, b + k * m);
 }
 
 /* The bordered matrix at the last evaluation, into mat (column-major, m = n + 1). */
@@ -211,7 +218,7 @@ int mlg_fold_correct(generated_fn jac, const double **jarg, double **jres, casad
         double *p0 = f, *p1 = f + m, *p2 = f + 2 * m;
         for (int i = 0; i < n; ++i) { p0[i] = converged ? 0.0 : r[i]; p1[i] = 0.0; p2[i] = -rmu[i]; }
         p0[n] = 0.0; p1[n] = 1.0; p2[n] = 0.0;
-        lu_solve(m, a, piv, p0); lu_solve(m, a, piv, p1); lu_solve(m, a, piv, p2);
+        lu_solve_many(m, a, piv, f, 3);
         /* g = [b_v - K p0, -K p1, -K p2 - c_mu; b_N, 0, 0], K = [B, c_lam] -> q = A^-1 g */
         double *q0 = zc, *q1 = zc + m, *q2 = zc + 2 * m;
         for (int i = 0; i < n; ++i) {
@@ -224,7 +231,7 @@ int mlg_fold_correct(generated_fn jac, const double **jarg, double **jres, casad
             for (int i = 0; i < n; ++i) { q0[i] -= bj[i] * p0[j]; q1[i] -= bj[i] * p1[j]; q2[i] -= bj[i] * p2[j]; }
         }
         q0[n] = b_n; q1[n] = 0.0; q2[n] = 0.0;
-        lu_solve(m, a, piv, q0); lu_solve(m, a, piv, q1); lu_solve(m, a, piv, q2);
+        lu_solve_many(m, a, piv, zc, 3);
         /* e_k = row[:2n+1] . (p_k[:n], q_k[:n], p_k[n]); the 2 x 2 system in (s, dmu) */
         double e[3];
         double *pk[3] = {p0, p1, p2}, *qk[3] = {q0, q1, q2};
