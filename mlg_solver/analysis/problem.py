@@ -16,7 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mlg_solver.gears.layout import BRANCH, IDX, STAY_FORCE_NAMES, STAY_STATE_NAMES, layout_for
+from mlg_solver.gears.layout import (
+    BRANCH,
+    IDX,
+    STAY_EQUATION_NAMES,
+    STAY_FORCE_NAMES,
+    STAY_STATE_NAMES,
+    layout_for,
+)
 from mlg_solver.gears.model import GearModel
 from mlg_solver.gears.params import PARAM_NAMES, GearParams, ParameterError
 
@@ -247,10 +254,30 @@ class GearProblem:
         if s_mu is not None or self.path is not None or cg.backend != "c" or self.n != self.layout.n_equations:
             return None
         try:
-            native = NativeCorrector(cg, self.cols, s_lam[0] == 1, s_lam[1])
+            native = NativeCorrector(cg, self.cols, s_lam[0] == 1, s_lam[1], self.block_order())
         except (FileNotFoundError, OSError, subprocess.CalledProcessError):
             return None
         return _FixedInputs(self, native)
+
+    def block_order(self):
+        """(positions of the unknowns, positions of the rows) in the bordered matrix
+        [[dR/du, dR/dlam], [arclength row]] ordered in blocks: each sidestay's variables and
+        equations together (stay 1, stay 2, ...), then the strut's, lam and the arclength row last.
+        The stays couple only through the strut, so the blocks factor without filling each other."""
+        L = self.layout
+
+        def stay_of(name, pool):
+            head, _, bare = name.rpartition(".")
+            if bare not in pool:
+                return L.n_stays  # the strut's (the border)
+            return int(head[4:]) - 1 if head.startswith("stay") else 0
+
+        var_key = [stay_of(L.variable_names[c], _STAY_VARIABLES) for c in self.cols] + [L.n_stays + 1]
+        row_key = [stay_of(e, _STAY_EQUATIONS) for e in L.equation_names] + [L.n_stays + 1]
+        pc, pr = (np.empty(len(k), dtype=int) for k in (var_key, row_key))
+        pc[np.argsort(var_key, kind="stable")] = np.arange(len(var_key))
+        pr[np.argsort(row_key, kind="stable")] = np.arange(len(row_key))
+        return pc, pr
 
     def native_fold_corrector(self, normalisation_weights):
         """The compiled corrector of fold curves (gears/corrector.c) in (lam, mu), with the
@@ -320,6 +347,7 @@ class _FixedInputs:
 
 
 _STAY_VARIABLES = frozenset(STAY_STATE_NAMES + STAY_FORCE_NAMES)  # one stay's variable names
+_STAY_EQUATIONS = frozenset(STAY_EQUATION_NAMES)  # one stay's equation names
 
 
 def _scale_of(name, params):

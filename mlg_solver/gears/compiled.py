@@ -308,7 +308,7 @@ class NativeCorrector:
     leaves the tangent at the converged point in :attr:`tangent`. The caller writes the fixed
     values into the gear's input buffers first (``gear.inputs``); this writes only u and lam."""
 
-    def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int):
+    def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int, order=None):
         if gear.backend != "c":
             raise ValueError("the native corrector needs the compiled backend")
         lib = corrector_library()
@@ -316,8 +316,8 @@ class NativeCorrector:
         dp, i64p, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(ctypes.c_int)
         fn.restype = ctypes.c_int
         fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, i64p, dp, dp, dp, ctypes.c_int,
-                       ctypes.c_int, i64p, ctypes.c_int, ctypes.c_longlong, dp, dp, ctypes.c_double, dp,
-                       ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, dp, dp, ip, dp, dp, dp,
+                       ctypes.c_int, i64p, ctypes.c_int, ctypes.c_longlong, ip, ip, dp, dp, ctypes.c_double, dp,
+                       ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, dp, dp, ip, ip, dp, dp, dp,
                        dp]  # fmt: skip
         jac = gear._jac
         self.gear = gear
@@ -326,6 +326,13 @@ class NativeCorrector:
         if n != n_eq:
             raise ValueError(f"the corrector needs a square system: {n} unknowns, {n_eq} equations")
         self._cols = np.ascontiguousarray(cols, dtype=np.int64)
+        # the block order: positions of the unknowns (lam last) and of the rows (the arclength
+        # row last) in the factored matrix; identity when not given
+        pc, pr = order if order is not None else (np.arange(n + 1), np.arange(n + 1))
+        self._pc, self._pr = (np.ascontiguousarray(a, dtype=np.intc) for a in (pc, pr))
+        if sorted(self._pc) != list(range(n + 1)) or sorted(self._pr) != list(range(n + 1)):
+            raise ValueError("order must be two permutations of 0..n")
+        self._nz = np.zeros(n + 1, dtype=np.intc)
         self.mat = np.zeros((n + 1) * (n + 1))
         self._piv = np.zeros(n + 1, dtype=np.intc)
         self._vec = np.zeros(n + 1)
@@ -339,9 +346,9 @@ class NativeCorrector:
         self._fixed = (ctypes.cast(jac._fn, ctypes.c_void_p), ctypes.cast(jac._arg, ctypes.c_void_p),
                        ctypes.cast(jac._res, ctypes.c_void_p), ctypes.cast(jac._iw, i64p), jac._wp,
                        ptr(gear._z), ptr(gear._p), n_eq, n, ptr(self._cols, i64p), int(bool(lam_in_p)),
-                       int(lam_idx))  # fmt: skip
-        self._bufs = (ptr(self.mat), ptr(self._piv, ip), ptr(self._vec), ptr(self._start), ptr(self.tangent),
-                      ptr(self._info))  # fmt: skip
+                       int(lam_idx), ptr(self._pc, ip), ptr(self._pr, ip))  # fmt: skip
+        self._bufs = (ptr(self.mat), ptr(self._piv, ip), ptr(self._nz, ip), ptr(self._vec), ptr(self._start),
+                      ptr(self.tangent), ptr(self._info))  # fmt: skip
         self._xp, self._rowp, self._rinvp, self._weightp = (ptr(a) for a in (self._x, self._row, self._rinv,
                                                                               self._weight))  # fmt: skip
 

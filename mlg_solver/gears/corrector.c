@@ -60,30 +60,65 @@ static void lu_solve(int m, const double *a, const int *piv, double *b) {
     }
 }
 
+/* LU of a sparse matrix ordered in blocks (each sidestay's unknowns and rows, then the strut's
+ * and the border): threshold partial pivoting (the first row, in order, within tau of the
+ * column's largest entry: the pivot stays inside the block when it can, so the blocks do not fill
+ * each other) and elimination only on the rows where the pivot column is nonzero. The factors
+ * are lu_solve's (whole-row swaps). nz: m ints of work. */
+static int lu_factor_blocks(int m, double *a, int *piv, double tau, int *nz) {
+    for (int k = 0; k < m; ++k) {
+        double big = 0.0;
+        for (int i = k; i < m; ++i) {
+            double v = fabs(a[i + k * m]);
+            if (v > big) big = v;
+        }
+        if (!(big > 0.0) || !isfinite(big)) return SINGULAR;
+        int p = k;
+        while (fabs(a[p + k * m]) < tau * big) ++p;
+        piv[k] = p;
+        if (p != k)
+            for (int j = 0; j < m; ++j) { double t = a[k + j * m]; a[k + j * m] = a[p + j * m]; a[p + j * m] = t; }
+        double inv = 1.0 / a[k + k * m];
+        int count = 0;
+        for (int i = k + 1; i < m; ++i)
+            if (a[i + k * m] != 0.0) { a[i + k * m] *= inv; nz[count++] = i; }
+        for (int j = k + 1; j < m; ++j) {
+            double akj = a[k + j * m];
+            if (akj != 0.0)
+                for (int t = 0; t < count; ++t) a[nz[t] + j * m] -= a[nz[t] + k * m] * akj;
+        }
+    }
+    return 0;
+}
+
 /* nrhs right-hand sides, stored one after the other (m each). */
 static void lu_solve_many(int m, const double *a, const int *piv, double *b, int nrhs) {
     for (int k = 0; k < nrhs; ++k) lu_solve(m, a, piv, b + k * m);
 }
 
-/* The bordered matrix at the last evaluation, into mat (column-major, m = n + 1). */
+/* The bordered matrix at the last evaluation, into mat (column-major, m = n + 1), unknown j
+ * (lam: j = n) in column pc[j], equation i (the arclength row: i = n) in row pr[i]. */
 static void assemble(int n, int n_eq, const double *jz, const double *jp, const casadi_int *cols,
-                     int lam_in_p, casadi_int lam_idx, const double *row, double *mat) {
+                     int lam_in_p, casadi_int lam_idx, const double *row, const int *pc, const int *pr,
+                     double *mat) {
     int m = n + 1;
-    for (int j = 0; j < n; ++j) {
-        memcpy(mat + j * m, jz + cols[j] * n_eq, (size_t)n_eq * sizeof(double));
-        mat[n + j * m] = row[j];
+    for (int j = 0; j <= n; ++j) {
+        const double *src = j < n ? jz + cols[j] * n_eq : (lam_in_p ? jp : jz) + lam_idx * n_eq;
+        double *dst = mat + pc[j] * m;
+        for (int i = 0; i < n_eq; ++i) dst[pr[i]] = src[i];
+        dst[pr[n]] = row[j];
     }
-    memcpy(mat + n * m, (lam_in_p ? jp : jz) + lam_idx * n_eq, (size_t)n_eq * sizeof(double));
-    mat[n + n * m] = row[n];
 }
 
 /* info[0] = Newton iterations, info[1] = scaled residual norm at the last evaluation.
- * Returns CONVERGED (x corrected, tangent written) or the reason it stopped. */
+ * Returns CONVERGED (x corrected, tangent written) or the reason it stopped. pc / pr: the block
+ * order of the unknowns and rows (see assemble, lu_factor_blocks); work: 2 m doubles + m ints. */
 int mlg_correct(generated_fn fn, const double **arg, double **res, casadi_int *iw, double *w,
                 double *z, double *p, int n_eq, int n, const casadi_int *cols, int lam_in_p,
-                casadi_int lam_idx, double *x, const double *row, double rhs, const double *rinv,
-                double tol, double ctol, int max_iter, double max_dist, const double *weight,
-                double *mat, int *piv, double *vec, double *start, double *tangent, double *info) {
+                casadi_int lam_idx, const int *pc, const int *pr, double *x, const double *row, double rhs,
+                const double *rinv, double tol, double ctol, int max_iter, double max_dist,
+                const double *weight, double *mat, int *piv, int *nz, double *vec, double *start,
+                double *tangent, double *info) {
     int m = n + 1;
     memcpy(start, x, (size_t)m * sizeof(double));
     info[0] = 0.0;
@@ -102,15 +137,16 @@ int mlg_correct(generated_fn fn, const double **arg, double **res, casadi_int *i
         if (!isfinite(rn)) return NOT_FINITE;
         double cres = -rhs;
         for (int j = 0; j < m; ++j) cres += row[j] * x[j];
-        assemble(n, n_eq, res[1], res[2], cols, lam_in_p, lam_idx, row, mat);
-        if (lu_factor(m, mat, piv) != 0) return SINGULAR;
+        assemble(n, n_eq, res[1], res[2], cols, lam_in_p, lam_idx, row, pc, pr, mat);
+        if (lu_factor_blocks(m, mat, piv, 0.1, nz) != 0) return SINGULAR;
         if (rn <= tol && fabs(cres) <= ctol) {
             double d2 = 0.0;
             for (int j = 0; j < m; ++j) { double d = x[j] - start[j]; d2 += weight[j] * d * d; }
             if (max_dist >= 0.0 && sqrt(d2) > max_dist) return TOO_FAR;
-            memset(tangent, 0, (size_t)m * sizeof(double));
-            tangent[n] = 1.0;
-            lu_solve(m, mat, piv, tangent);
+            memset(vec, 0, (size_t)m * sizeof(double));
+            vec[pr[n]] = 1.0;
+            lu_solve(m, mat, piv, vec);
+            for (int j = 0; j < m; ++j) tangent[j] = vec[pc[j]];
             double t2 = 0.0;
             for (int j = 0; j < m; ++j) t2 += weight[j] * tangent[j] * tangent[j];
             double norm = sqrt(t2);
@@ -119,10 +155,10 @@ int mlg_correct(generated_fn fn, const double **arg, double **res, casadi_int *i
             return CONVERGED;
         }
         if (it == max_iter) return NOT_CONVERGED;
-        memcpy(vec, r, (size_t)n_eq * sizeof(double));
-        vec[n] = cres;
+        for (int i = 0; i < n_eq; ++i) vec[pr[i]] = r[i];
+        vec[pr[n]] = cres;
         lu_solve(m, mat, piv, vec);
-        for (int j = 0; j < m; ++j) x[j] -= vec[j];
+        for (int j = 0; j < m; ++j) x[j] -= vec[pc[j]];
         info[0] = it + 1;
     }
     return NOT_CONVERGED;
