@@ -122,7 +122,7 @@ def main(argv=None) -> int:
         print("rerun-sdk not installed: skipping the replay")
     else:
         if bags and bags[0]:
-            mlg(["replay", bags[0], "--save", os.path.splitext(bags[0])[0] + ".rrd"])
+            mlg(["replay", bags[0]])  # the .rrd lands beside the .mcap, inside the run directory
     print(f"\nwhole demo finished in {time.perf_counter() - t0:.1f} s")
     return 0
 
