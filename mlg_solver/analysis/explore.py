@@ -197,6 +197,7 @@ class ExploreRow:
     design: int = _col("-", "index of the design in the design set")
     values: tuple = field(metadata={"unit": "as mlg params", "doc": "one column per varied name"})
     case: str = _col("-", "load case name")
+    direction: str = _col("-", "the case's direction: retraction | extension (a label)")
     status: DesignStatus = _col("-", "ok | incomplete (branch stopped early) | failed (no branch)")
     reason: str = _col("-", "why the branch stopped early or the design failed (empty when ok)")
     peak_force: float = _col("N", "peak actuator force over the retraction")
@@ -225,7 +226,7 @@ class ExploreRow:
 
 METRIC_COLUMNS = tuple(f.name for f in fields(ExploreRow)[2:])
 COLUMN_UNITS = {f.name: f.metadata["unit"] for f in fields(ExploreRow)}
-_STRING_COLUMNS = ("case", "status", "reason", "peak_kind")
+_STRING_COLUMNS = ("case", "direction", "status", "reason", "peak_kind")
 _INT_COLUMNS = ("design", "n_folds")
 
 
@@ -233,9 +234,9 @@ def columns(names) -> tuple:
     return ("design", *names, *METRIC_COLUMNS)
 
 
-def _failed(design: "Design", case: str, reason: str) -> ExploreRow:
+def _failed(design: "Design", case: LoadCase, reason: str) -> ExploreRow:
     nan = math.nan
-    return ExploreRow(design.id, design.values, case, DesignStatus.FAILED, reason, nan, "", nan, nan, nan, nan,
+    return ExploreRow(design.id, design.values, case.name, case.direction, DesignStatus.FAILED, reason, nan, "", nan, nan, nan, nan,
                       nan, nan, nan, nan, 0, nan, nan, nan, nan)  # fmt: skip
 
 
@@ -287,12 +288,12 @@ _SOLVER_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError, IndexError
 def run_group(base: GearParams, names, group: BranchGroup, opts: RunOptions = RunOptions()) -> list:
     """The rows of one branch group (see the module docstring)."""
     act_idx = [i for i, n in enumerate(names) if n in ACTUATOR_NAMES]
-    cname = group.case.name
+    case = group.case
     try:
         p = design_params(group.case.apply(base), dict(group.branch))
         br = compute_branch(p, opts.theta_start, opts.theta_end, opts.unlock)
     except _SOLVER_ERRORS as exc:
-        return [_failed(d, cname, _reason(exc)) for d in group.designs]
+        return [_failed(d, case, _reason(exc)) for d in group.designs]
     ok = br.stop_reason == "state_bound" and abs(br.theta_end - opts.theta_end) < 1e-9
     status, why = (DesignStatus.OK, "") if ok else (DesignStatus.INCOMPLETE, br.stop_message)
     p_run = p.replace(unlock_force=br.unlock_force)
@@ -302,17 +303,17 @@ def run_group(base: GearParams, names, group: BranchGroup, opts: RunOptions = Ru
         try:
             pm = design_params(p_run, {names[i]: d.values[i] for i in act_idx})
         except ParameterError as exc:
-            rows[d.id] = _failed(d, cname, _reason(exc))
+            rows[d.id] = _failed(d, case, _reason(exc))
             continue
         if pm.actuator == p_run.actuator:  # the branch's own design
-            rows[d.id] = _row(d, cname, status, why, br.metrics, [f for f in br.folds if f.located])
+            rows[d.id] = _row(d, case, status, why, br.metrics, [f for f in br.folds if f.located])
         else:
             rescaled.append(d)
             pms.append(pm)
     if rescaled:
         smp = _samples(p_run, opts.theta_start, opts.theta_end, "fixed", N_GRID, base=br)
         for d, m in zip(rescaled, _members_of(pms, [d.id for d in rescaled], smp)):
-            rows[d.id] = _row(d, cname, status, why, m.metrics, m.folds)
+            rows[d.id] = _row(d, case, status, why, m.metrics, m.folds)
     return [rows[d.id] for d in group.designs]
 
 
@@ -320,14 +321,14 @@ def _reason(exc) -> str:
     return str(exc) if isinstance(exc, ParameterError) else f"{type(exc).__name__}: {exc}"
 
 
-def _row(d: Design, case: str, status, why, met, folds) -> ExploreRow:
+def _row(d: Design, case: LoadCase, status, why, met, folds) -> ExploreRow:
     maxima = [f for f in folds if f.kind == "maximum"]
     minima = [f for f in folds if f.kind == "minimum"]
     fmax = max(maxima, key=lambda f: f.actuator_force) if maxima else None
     fmin = min(minima, key=lambda f: f.actuator_force) if minima else None
     deg = math.degrees
     return ExploreRow(
-        d.id, d.values, case, status, why, met.peak_force, str(met.peak_kind), deg(met.peak_theta1),
+        d.id, d.values, case.name, case.direction, status, why, met.peak_force, str(met.peak_kind), deg(met.peak_theta1),
         met.efficiency, met.stroke, met.work,
         fmax.actuator_force if fmax else math.nan, deg(fmax.theta1) if fmax else math.nan,
         fmin.actuator_force if fmin else math.nan, deg(fmin.theta1) if fmin else math.nan,

@@ -269,6 +269,8 @@ def test_cases_of_a_gear_file_give_the_rows_of_mlg_cases(tmp_path, capsys):
     assert main(["explore", "--gear", path, "--vary", "psi_d_deg=10:20:2", "--out", out, "--quiet", "--json"]) == 0
     rows = read_table(out)
     assert [r["case"] for r in rows] == [c.name for c in cases] * 2
+    assert [r["direction"] for r in rows[: len(cases)]] == [c.direction for c in cases]
+    assert "extension" in [c.direction for c in cases]
     base = load_gear(path)
     for r, c in zip(rows[len(cases):], cases):  # psi_d = 20 deg: rescaled from the 6 deg branch
         m = run_case(design_params(base, {"psi_d_deg": 20.0}), c).metrics
