@@ -74,6 +74,7 @@ def static_settings(exu, tol: float = 1e-13):
     st.newton.absoluteTolerance = tol
     st.newton.maxIterations = 50
     st.verboseMode = 0
+    ss.solution.file.write = False  # Exudyn would write solution/coordinatesSolution.txt in the working directory
     ss.show.computationTime = False
     ss.show.statistics = False
     return ss
