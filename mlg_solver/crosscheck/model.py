@@ -2,8 +2,9 @@
 
 Bodies (each 6 degrees of freedom): the strut with the wheel (mass m1 + m_wheel; a slender rod of
 mass m1 and length L1 about its centre L1/2 plus a point mass m_wheel at L1) and, per stay, links
-2 (A-C), 3 (C-B), 4 (D-C), 5 (D-E), each a slender rod of its mass and length (Exudyn's
-``InertiaRodX``: m L^2 / 12 about the transverse axes, 0 about its own axis). Joints:
+2 (A-C), 3 (C-B), 4 (D-C), 5 (D-E), each with the description's moment of inertia about its
+centre across it (``I1`` .. ``I5``, [kg m^2]) or, where that is 0, a slender rod's m L^2 / 12
+(0 about its own axis). Joints:
 
 =====================  ==========================  =========================================
 joint                  Exudyn object               constraints
@@ -79,12 +80,18 @@ class ConstraintCount:
     redundant_with_actuator: int
 
 
+def rod_inertia(given: float, mass: float, length: float) -> float:
+    """A link's moment of inertia about its centre, across it: the description's (``I1`` ..
+    ``I5``) where given (> 0), else the slender rod's m L^2 / 12."""
+    return given if given > 0.0 else mass * length**2 / 12.0
+
+
 class ExudynGear:
     """The Exudyn model of one gear. ``params`` is the gear as modelled (drag removed)."""
 
     def __init__(self, params: GearParams, theta_ref: float = REFERENCE_THETA):
         exu = import_exudyn()
-        from exudyn.utilities import InertiaRodX, RigidBodyInertia
+        from exudyn.utilities import RigidBodyInertia
 
         self.exu = exu
         self.params = without_drag(params)
@@ -97,7 +104,8 @@ class ExudynGear:
         ground = mbs.CreateGround()
         c1, s1 = math.cos(theta_ref), math.sin(theta_ref)
         R1 = np.array([[1.0, 0.0, 0.0], [0.0, c1, -s1], [0.0, s1, c1]])  # strut body axes: x = X, y = e_s, z = e_p
-        rod = RigidBodyInertia(p.m1, np.diag([1.0, 0.0, 1.0]) * p.m1 * p.L1**2 / 12, [0.0, p.L1 / 2, 0.0], True)
+        rod = RigidBodyInertia(p.m1, np.diag([1.0, 0.0, 1.0]) * rod_inertia(p.I1, p.m1, p.L1), [0.0, p.L1 / 2, 0.0],
+                               True)  # fmt: skip
         wheel = RigidBodyInertia(p.m_wheel, np.zeros((3, 3)), [0.0, p.L1, 0.0], True)
         self.strut = mbs.CreateRigidBody(referencePosition=[0.0, 0.0, 0.0], referenceRotationMatrix=R1,
                                          inertia=rod + wheel, gravity=g)  # fmt: skip
@@ -118,7 +126,9 @@ class ExudynGear:
                 z /= np.linalg.norm(z)
                 R = np.column_stack([x, np.cross(z, x), z])  # x along the link, z along n
                 centre = 0.5 * (J[start] + J[end])
-                rod_i = InertiaRodX(getattr(stay, m), getattr(stay, L))
+                mass, length = getattr(stay, m), getattr(stay, L)
+                across = rod_inertia(getattr(stay, "I" + m[1:]), mass, length)
+                rod_i = RigidBodyInertia(mass, np.diag([0.0, across, across]), [0.0, 0.0, 0.0], True)
                 bodies[i] = mbs.CreateRigidBody(referencePosition=centre, referenceRotationMatrix=R, inertia=rod_i,
                                                 gravity=g)  # fmt: skip
                 self._R_ref[bodies[i]], self._x_ref[bodies[i]] = R, centre

@@ -30,7 +30,7 @@ from typing import Iterator
 
 from mlg_solver.gears.params import ActuatorGeometry, GearParams, ParameterError, Sidestay, finite_number
 
-STRUT_NAMES = ("L1", "m1", "m_wheel")
+STRUT_NAMES = ("L1", "m1", "m_wheel", "I1")
 STAY_SECTION = "sidestay"
 CASE_SECTION = "case"
 DIRECTIONS = ("retraction", "extension")

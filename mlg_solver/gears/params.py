@@ -160,12 +160,16 @@ def _validate_fields(obj, cls):
             raise ParameterError(f.name, f"must be > 0 m, got {v!r}")
         if kind == "mass" and not v >= 0:
             raise ParameterError(f.name, f"must be >= 0 kg, got {v!r}")
+        if kind == "inertia" and not (math.isfinite(v) and v >= 0):
+            raise ParameterError(f.name, f"must be a finite number >= 0 kg m^2 (0: slender rod), got {v!r}")
 
 
 @dataclass(frozen=True)
 class Sidestay:
     """One sidestay assembly: the sidestay (links 2 A-C and 3 C-B) and its lockstay (links 4 D-C
-    and 5 D-E), in its own plane through A, B and E. SI units."""
+    and 5 D-E), in its own plane through A, B and E. SI units. The moments of inertia I2 .. I5
+    (about a link's centre, across it; 0: the slender rod's m L^2 / 12) enter only the dynamic
+    cross-check: the quasi-static equations do not depend on them."""
 
     A: tuple = _f(DEFAULT_A, "m", "sidestay airframe hardpoint A, global (X, Y, Z)", "point")
     B: tuple = _f(DEFAULT_B, "m", "sidestay strut hardpoint B, strut body (x, s, p)", "point")
@@ -178,6 +182,10 @@ class Sidestay:
     m3: float = _f(110.0, "kg", "lower sidestay mass", "mass")
     m4: float = _f(7.0, "kg", "upper lockstay mass", "mass")
     m5: float = _f(7.0, "kg", "lower lockstay mass", "mass")
+    I2: float = _f(0.0, "kg m^2", "upper sidestay moment of inertia about its centre (0: slender rod)", "inertia")
+    I3: float = _f(0.0, "kg m^2", "lower sidestay moment of inertia about its centre (0: slender rod)", "inertia")
+    I4: float = _f(0.0, "kg m^2", "upper lockstay moment of inertia about its centre (0: slender rod)", "inertia")
+    I5: float = _f(0.0, "kg m^2", "lower lockstay moment of inertia about its centre (0: slender rod)", "inertia")
     unlock_force: float = _f(0.0, "N", "unlock actuator force on link 4 at D, along unit(Y x n)", "force")
     other_lock_knee: bool = field(
         default=False,
@@ -210,6 +218,7 @@ class GearParams:
     L1: float = _f(2.90, "m", "shock strut length (pivot O to wheel axle)")
     m1: float = _f(2300.0, "kg", "shock strut mass (cg at L1/2)", "mass")
     m_wheel: float = _f(400.0, "kg", "wheel assembly mass (at the strut end, L1)", "mass")
+    I1: float = _f(0.0, "kg m^2", "shock strut moment of inertia about its centre (0: slender rod)", "inertia")
     stays: tuple = field(default=(Sidestay(),), metadata={"kind": "stays"})
     actuator: ActuatorGeometry = field(default_factory=ActuatorGeometry, metadata={"kind": "actuator"})
     moment: float = _f(0.0, "N m", "pure moment M on the strut about X; M > 0 aids retraction", "force")

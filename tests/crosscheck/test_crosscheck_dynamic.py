@@ -30,15 +30,20 @@ def prescribed_theta(params, T):
 
 def generalized_mass(params, theta, h=1e-20):
     """M(Theta1) with kinetic energy M Theta1'^2 / 2, from mlg's closed-form kinematics (complex
-    step): strut and wheel about O, m1 L1^2 / 3 + m_wheel L1^2; each slender link
-    m (|d cg|^2 + |d (end - start)|^2 / 12) per unit d Theta1."""
-    M = params.m1 * params.L1**2 / 3 + params.m_wheel * params.L1**2
+    step): strut and wheel about O, I1 + m1 L1^2 / 4 + m_wheel L1^2; each link
+    m |d cg|^2 + I_k |d (end - start)|^2 / L_k^2 per unit d Theta1 (its rate of turn across it),
+    with I = m L^2 / 12 (slender rod) where the description gives 0."""
+    def across(given, m, length):
+        return given if given > 0 else m * length**2 / 12
+
+    M = across(params.I1, params.m1, params.L1) + params.m1 * params.L1**2 / 4 + params.m_wheel * params.L1**2
     for k, stay in enumerate(params.stays):
         kc = kinematics(np.array(theta + 1j * h), P.of(params, k))
         J = {n: np.imag(v) / h for n, v in kc.joints.items()}
-        for a, b, m in (("A", "C", stay.m2), ("C", "B", stay.m3), ("D", "C", stay.m4), ("D", "E", stay.m5)):
+        for a, b, i in (("A", "C", 2), ("C", "B", 3), ("D", "C", 4), ("D", "E", 5)):
+            m, length = getattr(stay, f"m{i}"), getattr(stay, f"L{i}")
             v_cg, v_rel = 0.5 * (J[a] + J[b]), J[b] - J[a]
-            M += m * (v_cg @ v_cg + v_rel @ v_rel / 12)
+            M += m * (v_cg @ v_cg) + across(getattr(stay, f"I{i}"), m, length) * (v_rel @ v_rel) / length**2
     return M
 
 
@@ -51,13 +56,18 @@ def test_smooth_step_starts_and_stops_at_rest():
     assert np.allclose(d1, 0, atol=1e-9) and np.allclose(d2, 0, atol=1e-4)
 
 
-def test_whole_gear_against_lagrange():
+@pytest.mark.parametrize("inertias", ["slender rods", "given"])
+def test_whole_gear_against_lagrange(inertias):
     """The paper's gear, links included: with one coordinate, Lagrange's equation gives
     F = F_qs - (M Theta1'' + M'(Theta1) Theta1'^2 / 2) / (b sin psi), M from mlg's kinematics and the
-    links' slender-rod inertias, F_qs mlg's quasi-static force. Exudyn agrees to its second-order
-    integration error (2.7e-3 of the peak at 1000 steps, 7.4e-4 at 2000) while the inertial part is
-    5.8 times the peak."""
+    links' inertias (slender rods, or the description's I1 .. I5: here three times the rods'),
+    F_qs mlg's quasi-static force. Exudyn agrees to its second-order integration error (2.7e-3 of
+    the peak at 1000 steps, 7.4e-4 at 2000) while the inertial part is 5.8 times the peak."""
     p, T = GearParams(), 2.0
+    if inertias == "given":
+        s = p.stays[0]
+        p = p.replace(I1=3 * p.m1 * p.L1**2 / 12).with_stay(
+            0, **{f"I{i}": 3 * getattr(s, f"m{i}") * getattr(s, f"L{i}") ** 2 / 12 for i in (2, 3, 4, 5)})
     act = p.actuator
     r = simulate(p, T, steps=1000)
     theta = prescribed_theta(p, T)

@@ -82,3 +82,15 @@ def test_overrides():
     assert exc.value.field == "m3"
     q = apply_overrides(GearParams(), {"l13": PAPER_L13, "Omega1_deg": math.degrees(PAPER_OMEGA1)})
     np.testing.assert_allclose(q.B, DEFAULT_B, atol=1e-7)
+
+
+@pytest.mark.parametrize("where, name", [("gear", "I1"), ("stay", "I3")])
+def test_inertias_are_optional_and_checked(where, name):
+    """I1 .. I5 default to 0 (the slender rod); a negative or non-finite value names the field."""
+    from mlg_solver.gears.params import ParameterError, Sidestay
+
+    make = (lambda v: GearParams(**{name: v})) if where == "gear" else (lambda v: Sidestay(**{name: v}))
+    assert getattr(make(0.0), name) == 0.0 and getattr(make(12.5), name) == 12.5
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ParameterError, match=name):
+            make(bad)
