@@ -10,11 +10,12 @@ Runs, in this one command on this machine:
     mlg_solver and load the compiled gear code) included in the wall time;
   * the start-up alone, and the designs on that cluster once it runs, with the CPU time of each
     worker process during the run (the cost of distributing, whatever else runs on the machine);
-and prints the wall times, the speed-ups (serial / cluster) as ratios, the per-design cost beside
+each kind run --repeat times (default 2), interleaved, the fastest shown; and prints the wall
+times, the speed-ups (serial / cluster) as ratios, the per-design cost beside
 the single-branch cost, and whether every run wrote identical rows. The wall-time ratios need the
 two cores to themselves: the 1-min load average before and after is printed beside them.
 
-Run: .venv/bin/python bench/bench_explore.py [--n 2000] [--chunk 8]
+Run: .venv/bin/python bench/bench_explore.py [--n 2000] [--chunk 8] [--repeat 2]
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=2000, help="designs (default 2000)")
     ap.add_argument("--chunk", type=int, default=8, help="branches per task (default 8)")
+    ap.add_argument("--repeat", type=int, default=2, help="runs of each kind, interleaved; the fastest is shown")
     args = ap.parse_args()
     base = GearParams()
     load0 = os.getloadavg()[0]
@@ -82,18 +84,27 @@ def main():
     t_branch, t_branch_med, c_branch = min(t), statistics.median(t), statistics.median(c)
 
     space = DesignSpace(tuple(parse_vary(r) for r in RANGES), "lhs", n=args.n, seed=1)
+    runs = {"serial": [], "cluster": [], "running": []}  # per repeat, interleaved: the fastest is kept
+    identical = True
     with tempfile.TemporaryDirectory() as tmp:
-        out_s, out_d = os.path.join(tmp, "serial.parquet"), os.path.join(tmp, "cluster.parquet")
-        c0 = time.process_time()
-        s = explore(base, space, [], out_s, chunk=args.chunk)
-        c_serial = time.process_time() - c0
-        d = explore(base, space, [], out_d, lambda *a: dask_results(*a, workers=2), chunk=args.chunk)
-        identical = same_rows(read_table(out_s), read_table(out_d))
-        t_start, r, cpu_workers = on_running_cluster(base, space, os.path.join(tmp, "running.parquet"), args.chunk)
-        identical &= same_rows(read_table(out_s), read_table(os.path.join(tmp, "running.parquet")))
+        for k in range(args.repeat):
+            out_s, out_d, out_r = (os.path.join(tmp, f"{n}{k}.parquet") for n in ("serial", "cluster", "running"))
+            c0 = time.process_time()
+            s = explore(base, space, [], out_s, chunk=args.chunk)
+            runs["serial"].append((s.elapsed_s, s, time.process_time() - c0))
+            d = explore(base, space, [], out_d, lambda *a: dask_results(*a, workers=2), chunk=args.chunk)
+            runs["cluster"].append((d.elapsed_s, d))
+            t_start, r, cpu_workers = on_running_cluster(base, space, out_r, args.chunk)
+            runs["running"].append((r.elapsed_s, r, t_start, cpu_workers))
+            rows = read_table(out_s)
+            identical &= same_rows(rows, read_table(out_d)) and same_rows(rows, read_table(out_r))
+    _, s, c_serial = min(runs["serial"], key=lambda x: x[0])
+    _, d = min(runs["cluster"], key=lambda x: x[0])
+    _, r, t_start, cpu_workers = min(runs["running"], key=lambda x: x[0])
 
     print(f"designs: {args.n} (Latin hypercube over {', '.join(r.split('=')[0] for r in RANGES)}), "
-          f"{s.n_branches} branches, status {s.status_counts}; {args.chunk} branches per task")  # fmt: skip
+          f"{s.n_branches} branches, status {s.status_counts}; {args.chunk} branches per task; "
+          f"the fastest of {args.repeat} interleaved runs of each kind")  # fmt: skip
     print("| run | wall time | per design (wall) | per design (CPU) | ratio |")
     print("|---|---|---|---|---|")
     print(f"| single branch (compute_branch, default gear; best / median of 9) | {t_branch * 1e3:.1f} / "
@@ -106,7 +117,7 @@ def main():
     print(f"| the same cluster already running | {r.elapsed_s:.2f} s | {r.elapsed_s / args.n * 1e3:.1f} ms | "
           f"{sum(cpu_workers) / args.n * 1e3:.1f} ms (workers {', '.join(f'{c:.1f}' for c in cpu_workers)} s) | "
           f"speed-up {s.elapsed_s / r.elapsed_s:.2f}x (wall); worker CPU / serial CPU {sum(cpu_workers) / c_serial:.2f} |")  # fmt: skip
-    print(f"rows identical (serial vs both cluster runs): {identical}; 1-min load average {load0:.2f} before, "
+    print(f"rows identical (serial vs both cluster runs, every repeat): {identical}; 1-min load average {load0:.2f} before, "
           f"{os.getloadavg()[0]:.2f} after (2 cores; other processes share them)")  # fmt: skip
 
 
