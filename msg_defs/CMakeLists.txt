@@ -149,8 +149,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BranchPoint.msg"
   "msg/Fold.msg"
   "msg/BranchSummary.msg"
+  "msg/DesignPoint.msg"
+  "msg/DesignConstraint.msg"
   "srv/SolveEquilibrium.srv"
   "action/Sweep.action"
+  "action/Design.action"
   DEPENDENCIES builtin_interfaces geometry_msgs action_msgs
 )
 

@@ -2,11 +2,12 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>mlg_msgs</name>
-  <version>0.3.0</version>
+  <version>0.4.0</version>
   <description>
     Messages, services and actions of mlg, the quasi-static analysis of an aircraft main
     landing gear: gear parameters and equilibrium states, branch points, folds and branch
-    summaries of retraction sweeps, the SolveEquilibrium service and the Sweep action.
+    summaries of retraction sweeps, actuator designs, the SolveEquilibrium service and the Sweep
+    and Design actions.
   </description>
   <maintainer email="mlg-maintainers@example.com">mlg maintainers</maintainer>
   <license>Apache-2.0</license>
