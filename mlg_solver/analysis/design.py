@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 from scipy.optimize import minimize
@@ -395,7 +396,20 @@ def _c_partials(act, names) -> np.ndarray:
     return np.array([d.get(n, 0.0) for n in names])
 
 
-def _slsqp(ev: DesignEvaluator, x0, f_ref, max_iter=100, tol=1e-10):
+@dataclass(frozen=True)
+class DesignIteration:
+    """One SLSQP iteration, as reported to ``optimise``'s ``on_iteration``."""
+
+    iteration: int  # iterations done, over every start
+    start: int  # 0: the baseline (or x0); then the coarse grid's best cells
+    starts_total: int
+    values: dict  # design variable -> current value (SI)
+    peak_force: float  # [N] enveloping peak at the current iterate
+
+
+def _slsqp(ev: DesignEvaluator, x0, f_ref, max_iter=100, tol=1e-10, callback=None):
+    """SLSQP from ``x0``; ``callback(x)`` after every iteration (it may raise StopIteration: scipy
+    then ends the run with that iterate)."""
     x_of, cons, jac = ev.problem(f_ref)
     n = len(x0)
     y0 = np.append((np.asarray(x0) - ev.lo) / (ev.hi - ev.lo), ev.peak(x0) / f_ref)
@@ -404,7 +418,8 @@ def _slsqp(ev: DesignEvaluator, x0, f_ref, max_iter=100, tol=1e-10):
     res = minimize(lambda y: y[n], y0, jac=lambda y: obj, method="SLSQP",
                    bounds=[(0.0, 1.0)] * n + [(None, None)],
                    constraints=[{"type": "ineq", "fun": cons, "jac": jac}],
-                   options={"maxiter": max_iter, "ftol": tol})  # fmt: skip
+                   options={"maxiter": max_iter, "ftol": tol},
+                   callback=None if callback is None else (lambda y: callback(x_of(np.clip(y, 0, None)))))  # fmt: skip
     return x_of(np.clip(res.x, 0, None)), res
 
 
@@ -443,9 +458,17 @@ def batch_peaks(ev: DesignEvaluator, xs) -> tuple[np.ndarray, np.ndarray]:
 
 def optimise(params: GearParams | None = None, spec: DesignSpec | None = None, cases=(),
              sizing: SizingInputs = SizingInputs(), evaluator: DesignEvaluator | None = None,
-             x0=None, multistart: bool = True) -> DesignResult:  # fmt: skip
+             x0=None, multistart: bool = True, max_iter: int = 100,
+             on_iteration: Callable[[DesignIteration], None] | None = None,
+             should_stop: Callable[[], bool] | None = None) -> DesignResult:  # fmt: skip
     """Minimise the enveloping peak force (see the module docstring). The baseline is ``params``'
-    own design (or ``x0``); the result holds both, every constraint and whether it is active."""
+    own design (or ``x0``); the result holds both, every constraint and whether it is active.
+
+    ``max_iter``: SLSQP iterations per start. ``on_iteration`` is called after every iteration
+    with a :class:`DesignIteration` (its peak is one more evaluation of the iterate; the iterates
+    are those of a run without it). ``should_stop`` is polled after every iteration and before
+    every start; once it returns True the run ends with ``success = False``, a message that says
+    so, and the best feasible design found so far (else the last iterate)."""
     t0 = time.perf_counter()
     params = params or GearParams()
     spec = spec or DesignSpec()
@@ -455,13 +478,36 @@ def optimise(params: GearParams | None = None, spec: DesignSpec | None = None, c
     if multistart:
         starts += _coarse_starts(ev)
     f_ref = ev.peak(x_base)
-    best, best_res, iters = None, None, 0
-    for xs in starts:
-        x, res = _slsqp(ev, xs, f_ref)
-        iters += int(res.nit)
+    best, best_res, iters, stopped = None, None, 0, False
+    x, res = starts[0], None
+    for k, xs in enumerate(starts):
+        if should_stop is not None and should_stop():
+            stopped = True
+            break
+        done = iters
+
+        def callback(xk, k=k, done=done):
+            nonlocal iters
+            iters += 1
+            if on_iteration is not None:
+                on_iteration(DesignIteration(iters, k, len(starts), dict(zip(spec.variables, map(float, xk))),
+                                             ev.peak(xk)))  # fmt: skip
+            if should_stop is not None and should_stop():
+                raise StopIteration
+
+        x, res = _slsqp(ev, xs, f_ref, max_iter, callback=callback if on_iteration or should_stop else None)
+        iters = done + int(res.nit)
         if ev.feasible(x, 1e-7) and (best is None or ev.peak(x) < ev.peak(best)):
             best, best_res = x, res
-    if best is None:
+        if res.status == 99:  # the callback raised StopIteration
+            stopped = True
+            break
+    if stopped:
+        success = False
+        message = f"stopped after {iters} iterations ({len(starts)} start(s) planned)"
+        message += "; the best feasible design so far" if best is not None else "; no feasible design yet: the last iterate"
+        best = x if best is None else best
+    elif best is None:
         best, best_res = x, res
         success, message = False, f"no feasible design found: {res.message}"
     else:
@@ -569,6 +615,6 @@ def pareto(params: GearParams | None = None, spec: DesignSpec | None = None, cas
 
 __all__ = [
     "DEFAULT_BOUNDS", "DEFAULT_C_BOUNDS", "DEFAULT_DEAD_LENGTH", "DEFAULT_EFFICIENCY_MIN", "DEFAULT_STROKE_MAX",
-    "ConstraintState", "DesignEvaluator", "DesignPoint", "DesignResult", "DesignSpec", "GridResult", "ParetoFront",
+    "ConstraintState", "DesignEvaluator", "DesignIteration", "DesignPoint", "DesignResult", "DesignSpec", "GridResult", "ParetoFront",
     "batch_peaks", "grid_search", "optimise", "pareto",
 ]  # fmt: skip
