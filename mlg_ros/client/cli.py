@@ -1,4 +1,4 @@
-"""``mlg call solve`` / ``mlg call sweep``: call the ROS 2 nodes from the shell, print JSON.
+"""``mlg call solve`` / ``sweep`` / ``design``: call the ROS 2 nodes from the shell, print JSON.
 
 Registered through the ``mlg.commands`` entry point ``call`` (pyproject.toml); rclpy and the message types are imported only when a ``call`` command runs, so the
 other ``mlg`` commands never load ROS. The gear options are those of ``mlg solve`` (degrees at
@@ -7,7 +7,12 @@ this edge, SI otherwise); they are sent as overrides of the node's defaults, exc
 writes it) is sent as the request's ``gear_toml``, so gears with several sidestays work.
 
 Output: one JSON object, the response (``solve``) or the result (``sweep``) as in the message
-definitions (SI units, radians; NaN as null), plus ``status`` for sweeps. A sweep's result holds
+definitions (SI units, radians; NaN as null), plus ``status`` for sweeps. ``design`` (sweep_node's
+design action) prints the keys of ``mlg design --json`` where they overlap (``optimum``,
+``baseline`` with psi_d and Theta1 in degrees, ``constraints``, ``iterations``, ``elapsed_s``,
+``n_evaluations``, ``success``, ``message``), then the action's own (``sizing`` bore and rod,
+``branch``, ``n_points``, ``bag_path``, ``parameters``, ``interrupted``, ``status``); with ``--gear
+FILE`` the file's text is sent, so its ``[[case]]`` tables are the load cases. A sweep's result holds
 the summaries and folds; ``--points N`` asks for the first N points too (every point is on the
 node's topic and in its bag). Exit status: 0 success; 1 the solve failed / the sweep did not
 succeed, was rejected, or was aborted because the node shut down (``interrupted`` true; message in
@@ -87,6 +92,32 @@ def _sweep_spec(args):
     )  # fmt: skip
 
 
+def _send_goal(args, client_name: str, method: str, goal, progress, rejected_why: str):
+    """Send ``goal`` with ``RosClient.<method>`` (feedback on stderr with ``--feedback``; cancelled
+    once ``progress(feedback) >= --cancel-after``): (status, result), or the exit status to return."""
+    from mlg_ros.messages import convert
+    from mlg_ros.client.client import NodeUnavailable, RosClient
+
+    def on_feedback(fb):
+        if args.feedback:
+            print(json.dumps(json_clean(convert.message_to_dict(fb))), file=sys.stderr, flush=True)
+
+    def cancel_when(fb):
+        return args.cancel_after is not None and progress(fb) >= args.cancel_after
+
+    try:
+        with RosClient(client_name) as client:
+            accepted, status, result = getattr(client, method)(goal, args.action, timeout=args.timeout,
+                                                               on_feedback=on_feedback, cancel_when=cancel_when)  # fmt: skip
+    except NodeUnavailable as exc:
+        return _error(str(exc), EXIT_UNAVAILABLE)
+    if not accepted:
+        _print({"accepted": False, "status": status, "success": False,
+                "message": f"goal rejected ({rejected_why}, or the node is shutting down; the node's log says which)"})
+        return EXIT_FAIL
+    return status, result
+
+
 def cmd_call_sweep(args) -> int:
     from mlg_solver.gears.params import ParameterError
 
@@ -96,32 +127,61 @@ def cmd_call_sweep(args) -> int:
         return _error(str(exc), EXIT_BAD_INPUT)
 
     from mlg_ros.messages import convert
-    from mlg_ros.client.client import NodeUnavailable, RosClient
 
     goal = convert.sweep_goal(spec, send_gear=bool(getattr(args, "gear", None)))
     goal.result_points = args.points
-
-    def on_feedback(fb):
-        if args.feedback:
-            print(json.dumps(json_clean(convert.message_to_dict(fb))), file=sys.stderr, flush=True)
-
-    def cancel_when(fb):
-        return args.cancel_after is not None and fb.points_done >= args.cancel_after
-
-    try:
-        with RosClient("mlg_call_sweep") as client:
-            accepted, status, result = client.sweep(goal, args.action, timeout=args.timeout,
-                                                    on_feedback=on_feedback, cancel_when=cancel_when)  # fmt: skip
-    except NodeUnavailable as exc:
-        return _error(str(exc), EXIT_UNAVAILABLE)
-    if not accepted:
-        _print({"accepted": False, "status": status, "success": False,
-                "message": "goal rejected (too many sweeps running, more than goal.max_points points, or the node "
-                           "is shutting down; the node's log says which)"})  # fmt: skip
-        return EXIT_FAIL
+    sent = _send_goal(args, "mlg_call_sweep", "sweep", goal, lambda fb: fb.points_done,
+                      "too many goals running, more than goal.max_points points")  # fmt: skip
+    if isinstance(sent, int):
+        return sent
+    status, result = sent
     out = {"accepted": True, "status": status, **convert.message_to_dict(result)}
     if args.no_points:
         out.pop("points")
+    _print(out)
+    return EXIT_OK if result.success and status == "succeeded" else EXIT_FAIL
+
+
+def cmd_call_design(args) -> int:
+    from mlg_solver.cli.design import spec_from_args
+    from mlg_solver.gears.gearfile import read_gear_file
+    from mlg_solver.gears.params import ParameterError
+
+    try:
+        params = params_from_args(args)
+        gear = read_gear_file(args.gear) if args.gear else None
+        spec = spec_from_args(args)
+    except ParameterError as exc:
+        return _error(str(exc), EXIT_BAD_INPUT)
+
+    from mlg_ros.messages import convert
+    from mlg_ros.nodes.compute import DesignRequest
+
+    text = ""
+    if gear is not None:
+        with open(args.gear, encoding="utf-8") as fh:
+            text = fh.read()
+    goal = convert.design_goal(DesignRequest(params, spec, multistart=args.multistart),
+                               gear.params if gear is not None else None, gear_toml=text)  # fmt: skip
+
+    sent = _send_goal(args, "mlg_call_design", "design", goal, lambda fb: fb.iteration,
+                      "too many goals running, more than design.max_variables variables")  # fmt: skip
+    if isinstance(sent, int):
+        return sent
+    status, result = sent
+    raw = convert.message_to_dict(result)
+    out = {
+        "accepted": True, "status": status, "success": result.success, "message": result.message,
+        "optimum": convert.design_point_dict(result.optimum), "baseline": convert.design_point_dict(result.baseline),
+        "constraints": raw["constraints"], "iterations": result.iterations, "elapsed_s": result.elapsed_s,
+        "n_evaluations": result.n_evaluations,
+        "variables": {"optimum": dict(zip(result.optimum.variable_names, result.optimum.variable_values)),
+                      "baseline": dict(zip(result.baseline.variable_names, result.baseline.variable_values))},
+        "enveloping_case": {"optimum": result.optimum.case_name, "baseline": result.baseline.case_name},
+        "sizing": {"bore": result.bore, "rod": result.rod},
+        "branch": raw["branch"], "n_points": result.n_points, "bag_path": result.bag_path,
+        "parameters": raw["parameters"], "interrupted": result.interrupted,
+    }  # fmt: skip
     _print(out)
     return EXIT_OK if result.success and status == "succeeded" else EXIT_FAIL
 
@@ -157,5 +217,28 @@ def register(sub):
     wp.add_argument("--no-points", action="store_true", help="leave the points list out of the output (n_points stays)")
     wp.add_argument("--json", action="store_true", help="accepted for symmetry: output is always JSON")
     wp.set_defaults(func=cmd_call_sweep)
+
+    from mlg_solver.analysis.design import DEFAULT_DEAD_LENGTH, DEFAULT_EFFICIENCY_MIN, DEFAULT_STROKE_MAX
+
+    dp = csub.add_parser("design", help="actuator placement by optimisation through sweep_node's design action "
+                         "(the problem of `mlg design`; the optimum's branch published and recorded)")  # fmt: skip
+    add_gear_options(dp)
+    dp.add_argument("--vary", default="a,b,psi_d",
+                    help="design variables, comma-separated: a, b, psi_d and hardpoints such as A_Y (default a,b,psi_d)")
+    dp.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI",
+                    help="box of a variable (SI; psi_d_deg in degrees); a hardpoint needs one")
+    dp.add_argument("--stroke-max", type=float, default=DEFAULT_STROKE_MAX, help=f"S_max [m] (default {DEFAULT_STROKE_MAX:g})")
+    dp.add_argument("--dead-length", type=float, default=DEFAULT_DEAD_LENGTH,
+                    help=f"retracted length >= stroke + this [m] (default {DEFAULT_DEAD_LENGTH:g})")  # fmt: skip
+    dp.add_argument("--efficiency-min", type=float, default=DEFAULT_EFFICIENCY_MIN,
+                    help=f"eta_min (default {DEFAULT_EFFICIENCY_MIN:g})")  # fmt: skip
+    dp.add_argument("--multistart", action="store_true",
+                    help="also start from the best cells of a coarse grid (as `mlg design` does; slower)")
+    dp.add_argument("--action", default="design", help="action name (default design)")
+    dp.add_argument("--timeout", type=float, default=600.0, help="seconds to wait for the result (default 600)")
+    dp.add_argument("--feedback", action="store_true", help="print each feedback message (JSON) on stderr")
+    dp.add_argument("--cancel-after", type=int, metavar="N", help="cancel the goal after N iterations")
+    dp.add_argument("--json", action="store_true", help="accepted for symmetry: output is always JSON")
+    dp.set_defaults(func=cmd_call_design, c_bounds=None)
 
 

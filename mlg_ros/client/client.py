@@ -16,11 +16,11 @@ from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from mlg_msgs.action import Sweep
+from mlg_msgs.action import Design, Sweep
 from mlg_msgs.srv import SolveEquilibrium
 
 from mlg_ros.nodes.solver_node import SERVICE_NAME, SERVICE_QOS
-from mlg_ros.nodes.sweep_node import ACTION_NAME, ACTION_SERVICE_QOS, FEEDBACK_QOS
+from mlg_ros.nodes.sweep_node import ACTION_NAME, ACTION_SERVICE_QOS, DESIGN_ACTION_NAME, FEEDBACK_QOS
 
 STATUS_NAMES = {
     GoalStatus.STATUS_SUCCEEDED: "succeeded",
@@ -37,7 +37,8 @@ FEEDBACK_GRACE = 5.0  # [s] to wait after a result for the feedback still on its
 
 
 class SweepActionClient(ActionClient):
-    """The Sweep action's client with the server's queue depths (one feedback message per point).
+    """The Sweep (or Design) action's client with the server's queue depths (one feedback message
+    per point; a Design goal's: per iteration, then per point of the optimum's branch).
 
     The result and the feedback travel on different channels, so the result can arrive while the
     last feedback messages are still queued in the client's (reliable) feedback reader; rclpy's
@@ -45,8 +46,8 @@ class SweepActionClient(ActionClient):
     This client keeps the callback until :meth:`forget_feedback`, so every feedback message reaches
     it (``RosClient.sweep`` waits for the feedback of ``result.n_points`` points, bounded)."""
 
-    def __init__(self, node, action: str = ACTION_NAME):
-        super().__init__(node, Sweep, action, feedback_sub_qos_profile=FEEDBACK_QOS,
+    def __init__(self, node, action: str = ACTION_NAME, action_type=Sweep):
+        super().__init__(node, action_type, action, feedback_sub_qos_profile=FEEDBACK_QOS,
                          goal_service_qos_profile=ACTION_SERVICE_QOS, result_service_qos_profile=ACTION_SERVICE_QOS,
                          cancel_service_qos_profile=ACTION_SERVICE_QOS)  # fmt: skip
 
@@ -61,6 +62,10 @@ class SweepActionClient(ActionClient):
 
 def sweep_action_client(node, action: str = ACTION_NAME) -> SweepActionClient:
     return SweepActionClient(node, action)
+
+
+def design_action_client(node, action: str = DESIGN_ACTION_NAME) -> SweepActionClient:
+    return SweepActionClient(node, action, Design)
 
 
 class NodeUnavailable(RuntimeError):
@@ -131,21 +136,26 @@ class RosClient:
         return future.result()
 
     # -- action ------------------------------------------------------------------------------
-    def sweep_client(self, action: str = ACTION_NAME):
+    def sweep_client(self, action: str = ACTION_NAME, action_type=Sweep):
         key = ("action", action)
         if key not in self._clients:
-            self._clients[key] = sweep_action_client(self.node, action)
+            self._clients[key] = SweepActionClient(self.node, action, action_type)
         return self._clients[key]
 
+    def design(self, goal, action: str = DESIGN_ACTION_NAME, **options):
+        """Send a Design goal and wait for its result, as :meth:`sweep` (the same options)."""
+        return self.sweep(goal, action, action_type=Design, **options)
+
     def sweep(self, goal, action: str = ACTION_NAME, *, timeout: float = 600.0, discovery_timeout: float = 10.0,
-              on_feedback=None, cancel_when=None, cancel_timeout: float = 30.0):  # fmt: skip
-        """Send a Sweep goal and wait for its result: (accepted, status name, result or None).
+              on_feedback=None, cancel_when=None, cancel_timeout: float = 30.0, action_type=Sweep):  # fmt: skip
+        """Send a Sweep goal (``action_type`` Design: a Design goal) and wait for its result:
+        (accepted, status name, result or None).
 
         ``on_feedback(feedback)`` is called for every feedback message; ``cancel_when(feedback)``
         returning True cancels the goal (then the result holds what was computed). A
         KeyboardInterrupt while waiting cancels the goal too, then re-raises.
         """
-        client = self.sweep_client(action)
+        client = self.sweep_client(action, action_type)
         if not client.wait_for_server(timeout_sec=discovery_timeout):
             raise NodeUnavailable(f"action {action!r} not available after {discovery_timeout:g} s (is sweep_node "
                                   "running with the same ROS_DOMAIN_ID and RMW?)")  # fmt: skip

@@ -92,5 +92,11 @@
     family.max_members: 1000
     # largest goal accepted: branches x continuation.max_steps points; range [1, 5000000]
     goal.max_points: 500000
-    # sweeps running at once; more goals are rejected; range [1, 2]
+    # goals (sweeps and designs) running at once; more are rejected; range [1, 2]
     max_concurrent_goals: 2
+    # SLSQP iterations per start of a design goal; range [1, 1000]
+    design.max_iterations: 100
+    # longest optimisation of a design goal [s]; then it stops with the best feasible design so far (success false); range [1, 3600]
+    design.max_seconds: 120.0
+    # most design variables in a design goal; more are rejected; range [1, 32]
+    design.max_variables: 8

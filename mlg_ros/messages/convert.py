@@ -27,18 +27,19 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mlg_msgs.action import Sweep
+from mlg_msgs.action import Design, Sweep
 from geometry_msgs.msg import Point
-from mlg_msgs.msg import ActuatorGeometry, BranchPoint, BranchSummary, Fold, GearParameters, GearState, Sidestay as SidestayMsg
+from mlg_msgs.msg import ActuatorGeometry, BranchPoint, BranchSummary, DesignConstraint, DesignPoint, Fold, GearParameters, GearState, Sidestay as SidestayMsg
 from mlg_msgs.srv import SolveEquilibrium
 
+from mlg_solver.analysis import design as _design
 from mlg_solver.analysis.metrics import DEFAULT_START, PEAK_FOLD_MAXIMUM, PEAK_RETRACTED_HOLD, PEAK_START
 from mlg_solver.gears.params import AssemblyError, GearParams, ParameterError, Sidestay, apply_overrides, finite_number
 
 from mlg_ros.messages import aliases
 from mlg_ros.messages.bounds import check_bounds, check_overrides_size
 
-from mlg_ros.nodes.compute import MAX_STAYS, GearStateData, SweepBranchEnd, SweepFold, SweepKind, SweepPoint, SweepSpec, Unlock
+from mlg_ros.nodes.compute import MAX_STAYS, DesignRequest, GearStateData, SweepBranchEnd, SweepFold, SweepKind, SweepPoint, SweepSpec, Unlock
 
 # --- parameter names --------------------------------------------------------------------------
 # The ROS names and the canonical names they stand for: mlg_ros.messages.aliases (one table).
@@ -500,6 +501,121 @@ def sweep_spec(base: GearParams, goal: Sweep.Goal, **options) -> SweepSpec:
         parameter_from=goal.parameter_from, parameter_to=goal.parameter_to, parameter_step=goal.parameter_step,
         **extra, **options,
     )  # fmt: skip
+
+
+# --- design goals ------------------------------------------------------------------------------
+DESIGN_LIMITS = {"stroke_max": _design.DEFAULT_STROKE_MAX, "dead_length": _design.DEFAULT_DEAD_LENGTH,
+                 "efficiency_min": _design.DEFAULT_EFFICIENCY_MIN}  # fmt: skip
+
+
+def request_cases(gear_toml: str) -> tuple:
+    """The load cases of a request's gear_toml (its ``[[case]]`` tables); () when it has none.
+    Call after :func:`request_gear` (which validates and bounds the text)."""
+    if not gear_toml:
+        return ()
+    from mlg_solver.gears.gearfile import gear_file_from_text
+
+    try:
+        return gear_file_from_text(gear_toml, source="gear_toml").cases
+    except ParameterError as exc:
+        raise ParameterError("gear_toml", str(exc)) from None
+
+
+def _design_bounds(goal, variables) -> dict:
+    """``{variable: (lo, hi)}`` of the goal's bound lists (empty lists, or NaN entries: the defaults)."""
+    lists = {"lower_bounds": list(goal.lower_bounds), "upper_bounds": list(goal.upper_bounds)}
+    for name, values in lists.items():
+        if values and len(values) != len(variables):
+            raise ParameterError(name, f"has {len(values)} entries: give none (the default boxes) or one per "
+                                 f"variable ({len(variables)}: {', '.join(variables)})")  # fmt: skip
+    bounds = {}
+    for i, v in enumerate(variables):
+        given = [lists[n][i] if lists[n] else math.nan for n in lists]
+        if all(math.isnan(x) for x in given):
+            continue  # the variable's default box
+        default = _design.DEFAULT_BOUNDS.get(v, (math.nan, math.nan))
+        bounds[v] = tuple(d if math.isnan(x) else x for x, d in zip(given, default))
+        for name, x in zip(lists, bounds[v]):
+            if not math.isfinite(x):
+                raise ParameterError(f"{name}[{i}] ({v})", "must be finite" + (
+                    "" if v in _design.DEFAULT_BOUNDS else f": {v} has no default box, give both bounds"))  # fmt: skip
+    return bounds
+
+
+def design_request(base: GearParams, goal: Design.Goal, *, max_variables: int) -> DesignRequest:
+    """DesignRequest of a Design goal (the gear as :func:`sweep_spec` resolves a Sweep goal's);
+    ParameterError naming the goal's field (``lower_bounds[1] (b)``, ``stroke_max``, ...)."""
+    params = params_from_fields(request_gear(base, goal.gear_toml, goal.sidestays), goal.actuator,
+                                goal.override_names, goal.override_values, other_lock_knee=goal.other_lock_knee)  # fmt: skip
+    cases = request_cases(goal.gear_toml)
+    variables = tuple(goal.variables) or _design.DesignSpec().variables
+    if len(variables) > max_variables:
+        raise ParameterError("variables", f"has {len(variables)} entries; at most {max_variables} are allowed "
+                             "(design.max_variables)")  # fmt: skip
+    bounds = _design_bounds(goal, variables)
+    limits = {}
+    for name, default in DESIGN_LIMITS.items():
+        x = finite_number(name, getattr(goal, name)) if not math.isnan(getattr(goal, name)) else 0.0
+        limits[name] = default if x == 0.0 else x
+    try:
+        spec = _design.DesignSpec(variables=variables, bounds=bounds, **limits)
+        spec.check(params)
+    except ParameterError as exc:
+        if exc.field in variables:
+            i = variables.index(exc.field)
+            where = f"lower_bounds[{i}], upper_bounds[{i}]" if exc.field in bounds else f"variables[{i}]"
+            raise ParameterError(f"{where} ({exc.field})", str(exc).split(": ", 1)[-1]) from None
+        raise
+    return DesignRequest(params, spec, tuple(cases), bool(goal.multistart))
+
+
+def design_goal(request: DesignRequest, base: GearParams | None = None, *, gear_toml: str = "") -> Design.Goal:
+    """The Design goal that asks a node with defaults ``base`` for ``request`` (used by clients).
+    ``gear_toml``: the gear file's text to send (its [[case]] tables are the load cases); then
+    ``base`` is its gear and the overrides are the differences from it."""
+    goal = Design.Goal(gear_toml=gear_toml, multistart=bool(request.multistart))
+    goal.override_names, values = overrides_from_params(request.params, base)
+    goal.override_values = array.array("d", values)
+    goal.other_lock_knee = bool(request.params.other_lock_knee)
+    spec = request.spec
+    goal.variables = list(spec.variables)
+    goal.lower_bounds = array.array("d", [spec.bounds[v][0] for v in spec.variables])
+    goal.upper_bounds = array.array("d", [spec.bounds[v][1] for v in spec.variables])
+    for name in DESIGN_LIMITS:
+        setattr(goal, name, float(getattr(spec, name)))
+    return goal
+
+
+def design_point_msg(point) -> DesignPoint:
+    """DesignPoint of a :class:`mlg_solver.analysis.design.DesignPoint`."""
+    act = point.params.actuator
+    return DesignPoint(
+        a=float(act.a), b=float(act.b), psi_d=float(act.psi_d), peak_force=float(point.peak_force),
+        peak_kind=PEAK_KINDS.get(point.peak_kind, 0), peak_theta1=float(point.peak_theta1), stroke=float(point.stroke),
+        efficiency=float(point.efficiency), work=float(point.work), case_name=point.case,
+        variable_names=list(point.values), variable_values=[float(v) for v in point.values.values()],
+    )  # fmt: skip
+
+
+def design_point_dict(msg: DesignPoint) -> dict:
+    """A DesignPoint message with the keys and units of `mlg design --json`'s designs (degrees)."""
+    kinds = {code: kind for kind, code in PEAK_KINDS.items()}
+    return {
+        "a": msg.a, "b": msg.b, "psi_d_deg": math.degrees(msg.psi_d), "peak_force": msg.peak_force,
+        "peak_kind": str(kinds.get(msg.peak_kind, "")), "peak_theta1_deg": math.degrees(msg.peak_theta1),
+        "stroke": msg.stroke, "efficiency": msg.efficiency, "work": msg.work,
+    }  # fmt: skip
+
+
+def fill_design_result(msg, result) -> None:
+    """The optimisation's part of a Design result from a :class:`~mlg_solver.analysis.design.DesignResult`."""
+    msg.success, msg.message = bool(result.success), str(result.message)
+    msg.optimum, msg.baseline = design_point_msg(result.optimum), design_point_msg(result.baseline)
+    msg.constraints = [DesignConstraint(name=c.name, value=float(c.value), bound=float(c.bound), sense=c.sense,
+                                        active=bool(c.active)) for c in result.constraints]  # fmt: skip
+    msg.iterations, msg.n_evaluations = int(result.iterations), int(result.n_evaluations)
+    msg.elapsed_s = float(result.elapsed_s)
+    msg.bore, msg.rod = float(result.sizing.bore), float(result.sizing.rod)
 
 
 def _gear_toml_of(params: GearParams) -> str:

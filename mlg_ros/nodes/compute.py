@@ -6,6 +6,9 @@ their callbacks (one call per request or goal) and turn its dataclasses into mes
 :mod:`mlg_ros.messages.convert`.
 
 * :func:`solve_equilibrium`: one equilibrium (mlg_solver.analysis.equilibrium.solve) and its state.
+* :class:`DesignRequest` + :func:`run_design`: actuator placement by optimisation
+  (:func:`mlg_solver.analysis.design.optimise`) with a callback per SLSQP iteration and
+  ``should_stop``; :func:`optimum_branch_spec`: the SweepSpec of the optimum's retraction branch.
 * :func:`gear_state` / :func:`state_of_equilibrium`: the full state of one equilibrium (joints
   O..E, link angles, sidestay normal, forces, the solver's unknowns, the SI residual), as drawn
   by a replay of a recorded run.
@@ -31,6 +34,8 @@ import numpy as np
 from mlg_solver.numerics.continuation import BranchPoint as _EnginePoint
 from mlg_solver.numerics.continuation import FoldPoint as _EngineFold
 from mlg_solver.numerics.continuation import StopInfo as _EngineStop
+from mlg_solver.analysis.cases import DEFAULT_CASE
+from mlg_solver.analysis.design import DesignIteration, DesignResult, DesignSpec, optimise
 from mlg_solver.analysis.equilibrium import Equilibrium, Reason, solve
 from mlg_solver.gears.kinematics import P, kinematics, stay_views
 from mlg_solver.gears.layout import BRANCH, IDX, VariablesView, layout_for
@@ -56,9 +61,9 @@ def joint_names(n_stays: int = 1) -> tuple[str, ...]:
 MAX_FAMILY_MEMBERS = 1000
 
 __all__ = [
-    "AssemblyError", "GearParams", "GearStateData", "ParameterError", "SweepBranchEnd", "SweepFold", "SweepKind",
+    "AssemblyError", "DesignRequest", "GearParams", "GearStateData", "ParameterError", "SweepBranchEnd", "SweepFold", "SweepKind",
     "SweepOutcome", "SweepPoint", "SweepProgress", "SweepSpec", "Unlock", "gear_state", "run_sweep",
-    "solve_equilibrium", "state_of_equilibrium",
+    "solve_equilibrium", "state_of_equilibrium", "run_design", "optimum_gear", "optimum_branch_spec",
 ]  # fmt: skip
 
 
@@ -507,3 +512,38 @@ def _fold_curve(spec, base, emit, should_stop, count) -> SweepBranchEnd:
     emit(end)
     return end
 
+
+
+# --------------------------------------------------------------------------------------------
+# Actuator design (mlg_solver.analysis.design)
+@dataclass(frozen=True)
+class DesignRequest:
+    """A validated Design goal: the starting gear, the problem, its load cases (none: the gear's
+    own loads) and whether to start from a coarse grid's best cells too."""
+
+    params: GearParams
+    spec: DesignSpec
+    cases: tuple = ()
+    multistart: bool = False
+
+
+def run_design(request: DesignRequest, on_iteration: Callable[[DesignIteration], None] | None = None,
+               should_stop: Callable[[], bool] | None = None, max_iter: int = 100) -> DesignResult:  # fmt: skip
+    """:func:`mlg_solver.analysis.design.optimise` of ``request`` (``max_iter`` SLSQP iterations
+    per start); ParameterError for a problem the library refuses (e.g. a case whose branch does
+    not reach the end of the range)."""
+    with np.errstate(all="ignore"):
+        return optimise(request.params, request.spec, request.cases, multistart=request.multistart,
+                        max_iter=max_iter, on_iteration=on_iteration, should_stop=should_stop)  # fmt: skip
+
+
+def optimum_gear(request: DesignRequest, result: DesignResult) -> GearParams:
+    """The optimum design under its enveloping load case (the loads its peak force is from)."""
+    cases = {c.name: c for c in (request.cases or (DEFAULT_CASE,))}
+    return cases[result.optimum.case].apply(result.optimum.params)
+
+
+def optimum_branch_spec(request: DesignRequest, result: DesignResult, **options) -> SweepSpec:
+    """The retraction branch of the optimum over the design's range (``options``: ds_max, max_steps)."""
+    return SweepSpec(SweepKind.BRANCH, params=optimum_gear(request, result), theta1_from=request.spec.theta_start,
+                     theta1_to=request.spec.theta_end, **options)  # fmt: skip

@@ -1,4 +1,5 @@
-"""``sweep_node``: the continuation sweeps of mlg as a ROS 2 action, streamed and recorded.
+"""``sweep_node``: the continuation sweeps and the actuator design of mlg as ROS 2 actions,
+streamed and recorded.
 
 Node ``mlg_sweep``. Action ``sweep`` (mlg_msgs/action/Sweep): a retraction branch, a family of
 branches over psi_d or b, or a fold curve (see :mod:`mlg_ros.nodes.compute`), with feedback after
@@ -14,7 +15,16 @@ computed, on topics relative to the node (``~/`` = ``/mlg_sweep/`` by default):
 ``~/summary``        mlg_msgs/msg/BranchSummary    one per branch (reliable, transient local, 1000)
 ===================  ============================  =================================================
 
-The action's result carries the summaries and folds, and the first ``goal.result_points`` points
+Action ``design`` (mlg_msgs/action/Design): actuator placement by optimisation
+(:func:`mlg_solver.analysis.design.optimise` through :func:`mlg_ros.nodes.compute.run_design`),
+feedback after every SLSQP iteration, cancellation between iterations; then the optimum's
+retraction branch (under its enveloping load case) runs through the same code as a sweep's
+branch (:meth:`SweepNode._stream`): on the topics below and in the run's bag
+``<bag_directory>/<UTC time>_design/``. Bounded by ``design.max_variables`` (more: rejected),
+``design.max_iterations`` (per start) and ``design.max_seconds`` (then the best feasible design
+so far, ``success`` false); it counts towards ``max_concurrent_goals`` like a sweep.
+
+The Sweep action's result carries the summaries and folds, and the first ``goal.result_points`` points
 (at most :data:`MAX_RESULT_POINTS`; 0 by default): every point is on ``~/branch_points`` and in
 the bag, so a result stays small whatever the sweep. A goal is rejected before it is accepted when
 its size (branches x ``continuation.max_steps`` points) exceeds ``goal.max_points``. Feedback is
@@ -42,7 +52,8 @@ Parameters, all read-only (``mlg_ros/config/mlg.yaml`` lists them with ranges): 
 directory at start), ``record`` (default true), ``recorder.flush_period`` [s],
 ``recorder.chunk_size`` [bytes], ``continuation.ds_max``, ``continuation.max_steps``,
 ``family.max_members``, ``goal.max_points``, ``max_concurrent_goals`` (goals beyond it are
-rejected).
+rejected, sweeps and designs together), ``design.max_iterations``, ``design.max_seconds``,
+``design.max_variables``.
 
 Run with ``ros2 run mlg_ros sweep_node`` or ``mlg-sweep-node`` (``--loopback`` first: DDS on
 127.0.0.1 only, see :mod:`mlg_ros.config`).
@@ -70,7 +81,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 
-from mlg_msgs.action import Sweep
+from mlg_msgs.action import Design, Sweep
 from mlg_msgs.msg import BranchPoint, BranchSummary, Fold
 
 from mlg_ros import config as ros_config
@@ -82,6 +93,8 @@ from mlg_ros.bags.recorder import BagRecorder, TopicSpec
 
 NODE_NAME = "mlg_sweep"
 ACTION_NAME = "sweep"
+DESIGN_ACTION_NAME = "design"
+MAX_DESIGN_VARIABLES = 32  # design.max_variables at most
 POINTS_TOPIC = "~/branch_points"
 FOLDS_TOPIC = "~/folds"
 SUMMARY_TOPIC = "~/summary"
@@ -124,6 +137,9 @@ class SweepConfig:
     max_members: int
     max_points: int
     max_concurrent_goals: int
+    design_max_iterations: int
+    design_max_seconds: float
+    design_max_variables: int
 
 
 SWEEP_PARAMETERS = gear_parameter_specs() + [
@@ -140,8 +156,14 @@ SWEEP_PARAMETERS = gear_parameter_specs() + [
                   int_range=(1, compute.MAX_FAMILY_MEMBERS)),  # fmt: skip
     ParameterSpec("goal.max_points", 500_000, "largest goal accepted: branches x continuation.max_steps points",
                   int_range=(1, 5_000_000)),  # fmt: skip
-    ParameterSpec("max_concurrent_goals", 2, "sweeps running at once; more goals are rejected",
+    ParameterSpec("max_concurrent_goals", 2, "goals (sweeps and designs) running at once; more are rejected",
                   int_range=(1, EXECUTOR_THREADS - 2)),  # fmt: skip
+    ParameterSpec("design.max_iterations", 100, "SLSQP iterations per start of a design goal",
+                  int_range=(1, 1000)),  # fmt: skip
+    ParameterSpec("design.max_seconds", 120.0, "longest optimisation of a design goal [s]; then it stops with the "
+                  "best feasible design so far (success false)", float_range=(1.0, 3600.0)),  # fmt: skip
+    ParameterSpec("design.max_variables", 8, "most design variables in a design goal; more are rejected",
+                  int_range=(1, MAX_DESIGN_VARIABLES)),  # fmt: skip
 ]
 
 
@@ -164,6 +186,9 @@ def _build_config(values: dict) -> SweepConfig:
         max_members=positive_int("family.max_members", values["family.max_members"]),
         max_points=positive_int("goal.max_points", values["goal.max_points"]),
         max_concurrent_goals=threads,
+        design_max_iterations=positive_int("design.max_iterations", values["design.max_iterations"]),
+        design_max_seconds=positive("design.max_seconds", values["design.max_seconds"]),
+        design_max_variables=positive_int("design.max_variables", values["design.max_variables"]),
     )
 
 
@@ -176,21 +201,24 @@ def bag_path_inside(directory: str, run_id: str) -> Path:
     return path
 
 
-def make_run_id(kind: compute.SweepKind, now: datetime | None = None) -> str:
+def make_run_id(kind: str, now: datetime | None = None) -> str:
+    """UTC time + ``kind`` (a SweepKind's value, or "design")."""
     now = now or datetime.now(timezone.utc)
-    return now.strftime("%Y%m%dT%H%M%S.%fZ") + "_" + kind.value
+    return now.strftime("%Y%m%dT%H%M%S.%fZ") + "_" + kind
 
 
 class _Run:
     """One goal being executed: its messages so far and how it reports them."""
 
-    def __init__(self, node: "SweepNode", goal_handle, spec: compute.SweepSpec, run_id: str, recorder):
+    def __init__(self, node: "SweepNode", goal_handle, spec: compute.SweepSpec, run_id: str, recorder,
+                 result_points: int = 0, send_feedback=None):  # fmt: skip
         self.node = node
         self.goal_handle = goal_handle
         self.spec = spec
         self.run_id = run_id
         self.recorder = recorder
-        self.result_points = int(goal_handle.request.result_points)  # the first ones go into the result
+        self.result_points = result_points  # the first ones go into the result
+        self._send_feedback = send_feedback  # (run, phase, theta1, parameter) -> None; None: Sweep feedback
         self.n_points = 0
         self.last_point: BranchPoint | None = None
         self.points: list[BranchPoint] = []
@@ -253,6 +281,9 @@ class _Run:
             self.feedback(event.phase, math.nan, math.nan)
 
     def feedback(self, phase: str, theta1: float, parameter: float) -> None:
+        if self._send_feedback is not None:
+            self._send_feedback(self, phase, theta1, parameter)
+            return
         fb = Sweep.Feedback(points_done=self.n_points, branches_done=self.branches_done,
                             branches_total=self.branches_total, phase=phase)  # fmt: skip
         last = self.last_point
@@ -282,8 +313,14 @@ class SweepNode(Node):
             goal_service_qos_profile=ACTION_SERVICE_QOS, result_service_qos_profile=ACTION_SERVICE_QOS,
             cancel_service_qos_profile=ACTION_SERVICE_QOS,
         )  # fmt: skip
+        self._design_action = ActionServer(
+            self, Design, DESIGN_ACTION_NAME, execute_callback=self._execute_design,
+            goal_callback=self._on_design_goal, cancel_callback=self._on_cancel, callback_group=self._group,
+            feedback_pub_qos_profile=FEEDBACK_QOS, goal_service_qos_profile=ACTION_SERVICE_QOS,
+            result_service_qos_profile=ACTION_SERVICE_QOS, cancel_service_qos_profile=ACTION_SERVICE_QOS,
+        )  # fmt: skip
         self.get_logger().info(
-            f"action {self.resolve_topic_name(ACTION_NAME)}; topics {self.points_publisher.topic_name}, "
+            f"actions {self.resolve_topic_name(ACTION_NAME)}, {self.resolve_topic_name(DESIGN_ACTION_NAME)}; topics {self.points_publisher.topic_name}, "
             f"{self.folds_publisher.topic_name}, {self.summary_publisher.topic_name}"
         )
 
@@ -323,32 +360,51 @@ class SweepNode(Node):
                     f"goal.max_points = {config.max_points}")  # fmt: skip
         return ""
 
-    def _on_goal(self, goal_request) -> GoalResponse:
-        too_large = self.goal_size_error(goal_request)
+    def design_size_error(self, goal) -> str:
+        """Why a Design goal is too large to accept ("" if it is not): more variables than
+        ``design.max_variables``. An otherwise invalid goal is accepted and aborted with its reason."""
+        limit = self.config.design_max_variables
+        if len(goal.variables) > limit:
+            return f"{len(goal.variables)} design variables: more than design.max_variables = {limit}"
+        return ""
+
+    def _accept(self, too_large: str) -> GoalResponse:
         if too_large:
             self.get_logger().warning(f"goal rejected: {too_large}")
             return GoalResponse.REJECT
         with self._lock:
             if self.stopping or self._active >= self.config.max_concurrent_goals:
                 self.get_logger().warning(
-                    f"goal rejected: {self._active} sweeps running (max_concurrent_goals = "
+                    f"goal rejected: {self._active} goals running (max_concurrent_goals = "
                     f"{self.config.max_concurrent_goals}){', shutting down' if self.stopping else ''}"
                 )
                 return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
+    def _on_goal(self, goal_request) -> GoalResponse:
+        return self._accept(self.goal_size_error(goal_request))
+
+    def _on_design_goal(self, goal_request) -> GoalResponse:
+        return self._accept(self.design_size_error(goal_request))
+
     def _on_cancel(self, goal_handle) -> CancelResponse:
         return CancelResponse.ACCEPT
 
-    def _execute(self, goal_handle):
+    def _counted(self, run, goal_handle):
         with self._lock:
             self._active += 1
         try:
-            return self._run(goal_handle)
+            return run(goal_handle)
         finally:
             with self._lock:
                 self._active -= 1
                 self._idle.notify_all()
+
+    def _execute(self, goal_handle):
+        return self._counted(self._run, goal_handle)
+
+    def _execute_design(self, goal_handle):
+        return self._counted(self._run_design, goal_handle)
 
     def _run(self, goal_handle):
         config = self.config
@@ -360,42 +416,18 @@ class SweepNode(Node):
             result.message = f"bad goal: {exc}"
             self.get_logger().warning(result.message)
             return self._finish(goal_handle, result, "abort")
-        run_id = make_run_id(spec.kind)
-        recorder = None
-        try:
-            if config.record:
-                path = bag_path_inside(config.bag_directory, run_id)  # <run_id>.mcap, metadata.yaml
-                recorder = BagRecorder(
-                    path, self.topics(), self._run_metadata(run_id, spec, goal_handle.request),
-                    custom_data={"mlg_run_id": run_id, "mlg_kind": spec.kind.value},
-                    flush_period=config.flush_period, chunk_size=config.chunk_size, library="mlg_ros sweep_node",
-                )  # fmt: skip
-                result.bag_path = str(path)
-        except Exception as exc:  # noqa: BLE001 - e.g. an unwritable bag directory
-            result.message = f"cannot record to {config.bag_directory!r}: {type(exc).__name__}: {exc}"
-            self.get_logger().error(result.message)
+        run_id = make_run_id(spec.kind.value)
+        run, outcome, result.bag_path, error = self._stream(goal_handle, spec, run_id, goal_handle.request,
+                                                            int(goal_handle.request.result_points))  # fmt: skip
+        if run is None:
+            result.message = error
             return self._finish(goal_handle, result, "abort")
-        run = _Run(self, goal_handle, spec, run_id, recorder)
-        self.get_logger().info(f"run {run_id}: {spec.kind.value}, {run.branches_total} branch(es)"
-                               + (f", recording to {result.bag_path}" if recorder else ""))  # fmt: skip
-        outcome = None
-        try:
-            outcome = compute.run_sweep(spec, run.emit, run.should_stop)
+        if outcome is not None:
             result.success = outcome.success
             result.message = outcome.message
             convert.gear_parameters_msg(outcome.parameters, result.parameters)
-        except compute.ParameterError as exc:
-            result.message = f"bad goal: {exc}"
-        except Exception as exc:  # noqa: BLE001 - a goal never takes the node down
-            result.message = f"internal error ({type(exc).__name__}): {exc}"
-            self.get_logger().error(f"run {run_id}: {result.message}")
-        finally:
-            if recorder is not None:
-                try:
-                    recorder.close()
-                except Exception as exc:  # noqa: BLE001
-                    self.get_logger().error(f"run {run_id}: closing {recorder.path} failed: {exc}")
-        if outcome is None:
+        else:
+            result.message = error
             convert.gear_parameters_msg(spec.params, result.parameters)
         result.points = run.points
         result.n_points = run.n_points
@@ -403,10 +435,134 @@ class SweepNode(Node):
         result.summaries = run.summaries
         end = "succeed" if result.success else "abort"
         if outcome is not None and outcome.reason == "cancelled":
-            end = "canceled" if goal_handle.is_cancel_requested and not self.stopping else "abort"
-            if self.stopping:
-                result.interrupted = True
-                result.message = f"aborted: node shutting down; {result.message}"
+            end, result.interrupted, result.message = self._stopped_end(goal_handle, result.message)
+        self.get_logger().info(f"run {run_id}: {end}: {result.message}")
+        return self._finish(goal_handle, result, end)
+
+    def _stopped_end(self, goal_handle, message: str) -> tuple[str, bool, str]:
+        """(goal end, interrupted, message) of a goal stopped by its should_stop."""
+        if self.stopping:
+            return "abort", True, f"aborted: node shutting down; {message}"
+        return ("canceled" if goal_handle.is_cancel_requested else "abort"), False, message
+
+    def _stream(self, goal_handle, spec: compute.SweepSpec, run_id: str, goal, result_points: int,
+                send_feedback=None, metadata=None):  # fmt: skip
+        """Run ``spec``, every point, fold and summary published and recorded to the run's bag:
+        (the _Run or None if the bag could not be opened, the SweepOutcome or None if the run
+        raised, the bag path or "", the error message or "")."""
+        config = self.config
+        recorder, bag_path = None, ""
+        try:
+            if config.record:
+                path = bag_path_inside(config.bag_directory, run_id)  # <run_id>.mcap, metadata.yaml
+                recorder = BagRecorder(
+                    path, self.topics(), {**self._run_metadata(run_id, spec, goal), **(metadata or {})},
+                    custom_data={"mlg_run_id": run_id, "mlg_kind": run_id.rsplit("_", 1)[-1]},
+                    flush_period=config.flush_period, chunk_size=config.chunk_size, library="mlg_ros sweep_node",
+                )  # fmt: skip
+                bag_path = str(path)
+        except Exception as exc:  # noqa: BLE001 - e.g. an unwritable bag directory
+            error = f"cannot record to {config.bag_directory!r}: {type(exc).__name__}: {exc}"
+            self.get_logger().error(error)
+            return None, None, "", error
+        run = _Run(self, goal_handle, spec, run_id, recorder, result_points, send_feedback)
+        self.get_logger().info(f"run {run_id}: {spec.kind.value}, {run.branches_total} branch(es)"
+                               + (f", recording to {bag_path}" if recorder else ""))  # fmt: skip
+        outcome, error = None, ""
+        try:
+            outcome = compute.run_sweep(spec, run.emit, run.should_stop)
+        except compute.ParameterError as exc:
+            error = f"bad goal: {exc}"
+        except Exception as exc:  # noqa: BLE001 - a goal never takes the node down
+            error = f"internal error ({type(exc).__name__}): {exc}"
+            self.get_logger().error(f"run {run_id}: {error}")
+        finally:
+            if recorder is not None:
+                try:
+                    recorder.close()
+                except Exception as exc:  # noqa: BLE001
+                    self.get_logger().error(f"run {run_id}: closing {recorder.path} failed: {exc}")
+        return run, outcome, bag_path, error
+
+    def _run_design(self, goal_handle):
+        """A Design goal: optimise (feedback per SLSQP iteration; stopped by cancellation, shutdown
+        or design.max_seconds), then the optimum's branch published and recorded like a sweep's."""
+        config = self.config
+        goal = goal_handle.request
+        result = Design.Result()
+        try:
+            request = convert.design_request(config.gear, goal, max_variables=config.design_max_variables)
+        except compute.ParameterError as exc:
+            result.message = f"bad goal: {exc}"
+            self.get_logger().warning(result.message)
+            return self._finish(goal_handle, result, "abort")
+        run_id = make_run_id("design")
+        deadline = time.monotonic() + config.design_max_seconds
+        last = {"fb": Design.Feedback(phase="optimising")}
+
+        def timed_out() -> bool:
+            return time.monotonic() > deadline
+
+        def should_stop() -> bool:
+            return goal_handle.is_cancel_requested or self.stopping or timed_out()
+
+        def publish(fb):
+            if self.context.ok():
+                goal_handle.publish_feedback(fb)
+
+        def on_iteration(it) -> None:
+            fb = Design.Feedback(iteration=it.iteration, start=it.start, starts_total=it.starts_total,
+                                 peak_force=float(it.peak_force), variable_names=list(it.values),
+                                 variable_values=[float(v) for v in it.values.values()], phase="optimising")  # fmt: skip
+            last["fb"] = fb
+            publish(fb)
+
+        def branch_feedback(run, phase, theta1, parameter) -> None:
+            fb = last["fb"]
+            fb.points_done, fb.phase = run.n_points, f"branch of the optimum: {phase}"
+            publish(fb)
+
+        self.get_logger().info(f"run {run_id}: design over {', '.join(request.spec.variables)}, "
+                               f"{len(request.cases) or 1} load case(s)")  # fmt: skip
+        try:
+            design = compute.run_design(request, on_iteration, should_stop, config.design_max_iterations)
+        except compute.ParameterError as exc:
+            result.message = f"bad goal: {exc}"
+            self.get_logger().warning(f"run {run_id}: {result.message}")
+            return self._finish(goal_handle, result, "abort")
+        except Exception as exc:  # noqa: BLE001 - a goal never takes the node down
+            result.message = f"internal error ({type(exc).__name__}): {exc}"
+            self.get_logger().error(f"run {run_id}: {result.message}")
+            return self._finish(goal_handle, result, "abort")
+        convert.fill_design_result(result, design)
+        stopped = goal_handle.is_cancel_requested or self.stopping
+        if stopped:
+            end, result.interrupted, message = self._stopped_end(goal_handle, f"cancelled: {design.message}")
+            result.success, result.message = False, message
+            self.get_logger().info(f"run {run_id}: {end}: {result.message}")
+            return self._finish(goal_handle, result, end)
+        if not design.success and timed_out():
+            result.message = f"design.max_seconds = {config.design_max_seconds:g} s reached: {design.message}"
+        spec = compute.optimum_branch_spec(request, design, ds_max=config.ds_max, max_steps=config.max_steps)
+        convert.gear_parameters_msg(spec.params, result.parameters)
+        design_json = json.dumps(convert.message_to_dict(result), default=str)
+        run, outcome, result.bag_path, error = self._stream(
+            goal_handle, spec, run_id, goal, 0, branch_feedback, {"kind": "design", "design_json": design_json})  # fmt: skip
+        if run is not None:
+            result.n_points = run.n_points
+            if run.summaries:
+                result.branch = run.summaries[0]
+        end = "succeed" if result.success else "abort"
+        if outcome is None:
+            result.success, result.message = False, f"{result.message}; the optimum's branch: {error}"
+            end = "abort"
+        elif outcome.reason == "cancelled":
+            end, result.interrupted, message = self._stopped_end(goal_handle, f"cancelled during the optimum's "
+                                                                 f"branch: {outcome.message}")  # fmt: skip
+            result.success, result.message = False, message
+        elif not outcome.success:
+            result.success, result.message = False, f"{result.message}; the optimum's branch: {outcome.message}"
+            end = "abort"
         self.get_logger().info(f"run {run_id}: {end}: {result.message}")
         return self._finish(goal_handle, result, end)
 
@@ -475,6 +631,7 @@ class SweepNode(Node):
         if not self.stop_runs():
             self.get_logger().error("sweeps still running at shutdown; their bags may lack a footer")
         self._action.destroy()
+        self._design_action.destroy()
         return super().destroy_node()
 
 
