@@ -178,3 +178,42 @@ def test_dual_stay_sweep_bag_decodes_with_both_readers_and_carries_stay_2(inproc
     with open(path, "rb") as f:
         meta = {r.name: r.metadata for r in make_reader(f).iter_metadata()}
     assert gear_from_toml_text(meta["mlg_run"]["gear_toml"]) == dual
+
+
+def test_dual_stay_family_and_fold_curve_sweeps_equal_the_library(sweep_client):
+    from mlg_solver.analysis.retraction import family, fold_curve_run
+
+    dual = load_gear(DUAL)
+    psi = [math.radians(6), math.radians(10)]
+    spec = compute.SweepSpec("family_psi_d", params=dual, parameter_from=psi[0], parameter_to=psi[1],
+                             parameter_step=psi[1] - psi[0])  # fmt: skip
+    goal = convert.sweep_goal(spec, send_gear=True)
+    goal.result_points = 10000
+    status, result, _ = run_goal(sweep_client, goal)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
+    assert len(result.summaries) == 2 and all(len(s.gear_toml) > 0 for s in result.summaries)
+    by_continuation = family(dual, "psi_d", psi, method="continue")  # one continuation per member, as the node
+    by_rescaling = family(dual, "psi_d", psi)  # the exact rescaling of one branch: an independent route
+    for k, (summary, member, scaled) in enumerate(zip(result.summaries, by_continuation.members,
+                                                      by_rescaling.members)):  # fmt: skip
+        assert gear_from_toml_text(summary.gear_toml).n_stays == 2
+        points = [p for p in result.points if p.run_id == summary.run_id]
+        assert [p.theta1 for p in points] == pytest.approx(list(member.theta1), rel=1e-12, abs=1e-15)
+        assert [p.actuator_force for p in points] == pytest.approx(list(member.actuator_force), rel=1e-12)
+        for name in ("peak_force", "peak_theta1", "efficiency", "stroke", "work"):
+            assert getattr(summary, name) == pytest.approx(getattr(member.metrics, name), rel=1e-12), (k, name)
+            assert getattr(summary, name) == pytest.approx(getattr(scaled.metrics, name), rel=1e-6), (k, name)
+
+    spec = compute.SweepSpec("fold_curve", params=dual, parameter_from=math.radians(6), parameter_to=math.radians(40),
+                             fold_parameter="psi_d", fold_kind="maximum")  # fmt: skip
+    goal = convert.sweep_goal(spec, send_gear=True)
+    goal.result_points = 10000
+    status, result, _ = run_goal(sweep_client, goal)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
+    ref = fold_curve_run(dual, "psi_d", math.radians(6), math.radians(40), "maximum", max_steps=spec.max_steps)
+    assert len(result.points) == len(ref.theta1) > 10
+    assert [p.parameter_value for p in result.points] == pytest.approx(list(ref.psi_d), rel=1e-12)
+    assert [p.theta1 for p in result.points] == pytest.approx(list(ref.theta1), rel=1e-12, abs=1e-15)
+    assert [p.actuator_force for p in result.points] == pytest.approx(list(ref.actuator_force), rel=1e-12)
+    assert ref.end["message"] in result.message
+    assert all("stay2.C" in p.state.joint_names for p in result.points)
