@@ -3,11 +3,13 @@
 cancelled goal says so, bad bounds are refused naming the field, too many variables are rejected,
 load cases come from the goal's gear_toml, and the optimum's branch is on the topic and in the bag,
 equal to ``compute_branch`` of the optimum gear; ``mlg call design`` prints ``mlg design --json``'s
-numbers under its keys.
+numbers under its keys; ``design.max_seconds`` stops a long optimisation with the best design so
+far (its branch still recorded); a node shutting down aborts a running design with ``interrupted``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from pathlib import Path
@@ -36,27 +38,41 @@ TIMEOUT = 60.0
 SPEC = DesignSpec(variables=("b", "psi_d"))  # the paper's (b, psi_d) problem, default limits
 
 
-@pytest.fixture(scope="module")
-def design_env(ros_context, ros_namespace, tmp_path_factory):
-    """sweep_node and a client node (design action client, points subscriber) in this process."""
+@contextlib.contextmanager
+def _own_node(ros_context, ns: str, bags: Path, on_point=None, **parameters):
+    """A sweep_node in namespace ``ns`` (its action its own) with ``parameters``, spinning with a
+    client node (``on_point``: a subscriber to its points); yields (node, design action client)."""
     import rclpy
     from rclpy.parameter import Parameter
 
     from mlg_ros.client.client import design_action_client
     from mlg_ros.nodes.sweep_node import POINTS_QOS, SweepNode
 
-    bags = tmp_path_factory.mktemp("design_bags")
-    node = SweepNode(context=ros_context, namespace=ros_namespace,
-                     parameter_overrides=[Parameter("bag_directory", value=str(bags)),
-                                          Parameter("design.max_variables", value=3)])  # fmt: skip
-    client = rclpy.create_node("mlg_test_design_client", namespace=ros_namespace, context=ros_context)
-    action = design_action_client(client, f"{ros_namespace}/design")
-    points = []
-    client.create_subscription(BranchPoint, f"{ros_namespace}/mlg_sweep/branch_points", points.append, POINTS_QOS)
+    overrides = [Parameter("bag_directory", value=str(bags))] + [Parameter(k, value=v) for k, v in parameters.items()]
+    node = SweepNode(context=ros_context, namespace=ns, parameter_overrides=overrides)
+    client = rclpy.create_node("mlg_test_design_own", namespace=ns, context=ros_context)
+    action = design_action_client(client, f"{ns}/design")
+    if on_point is not None:
+        client.create_subscription(BranchPoint, f"{ns}/mlg_sweep/branch_points", on_point, POINTS_QOS)
     spinner = Spinner(ros_context, [node, client], threads=6)
-    assert action.wait_for_server(timeout_sec=30.0), "design action server not discovered"
-    yield {"node": node, "action": action, "points": points}
-    spinner.close()
+    try:
+        assert action.wait_for_server(timeout_sec=30.0), "design action server not discovered"
+        yield node, action
+    finally:
+        spinner.close()
+
+
+LONG = DesignRequest(GearParams(), DesignSpec(), multistart=True)  # three variables, four starts: seconds
+
+
+@pytest.fixture(scope="module")
+def design_env(ros_context, ros_namespace, tmp_path_factory):
+    """sweep_node (design.max_variables = 3) and a client node (design action client, points
+    subscriber) in this process."""
+    points = []
+    with _own_node(ros_context, ros_namespace, tmp_path_factory.mktemp("design_bags"), points.append,
+                   **{"design.max_variables": 3}) as (node, action):  # fmt: skip
+        yield {"node": node, "action": action, "points": points}
 
 
 def _goal(request: DesignRequest, **fields) -> Design.Goal:
@@ -108,10 +124,8 @@ def test_the_optimum_is_optimise_with_feedback_per_iteration_and_its_branch_in_t
 
 
 def test_cancel_stops_the_design_with_a_result_that_says_so(design_env):
-    params = GearParams()
-    goal = _goal(DesignRequest(params, DesignSpec(), multistart=True))  # many iterations: longer than the test
     seen = []
-    handle = send_goal(design_env["action"], goal, lambda m: seen.append(m.feedback))
+    handle = send_goal(design_env["action"], _goal(LONG), lambda m: seen.append(m.feedback))
     assert handle.accepted
     wait_for(lambda: len(seen) >= 2, TIMEOUT, "two iterations")
     wait_future(handle.cancel_goal_async(), TIMEOUT, "the cancel response")
@@ -190,29 +204,27 @@ def test_mlg_call_design_prints_the_numbers_of_mlg_design(capsys, design_env, ro
     assert out["n_points"] == out["branch"]["n_points"] > 0 and out["bag_path"]
 
 
+
+
 def test_design_max_seconds_stops_the_optimisation_with_the_best_design_so_far(ros_context, ros_namespace,
                                                                                tmp_path):  # fmt: skip
-    import rclpy
-    from rclpy.parameter import Parameter
+    with _own_node(ros_context, f"{ros_namespace}_capped", tmp_path, **{"design.max_seconds": 1.0}) as (_, action):
+        status, result, _ = run_goal(action, _goal(LONG), TIMEOUT)
+    assert status == GoalStatus.STATUS_ABORTED and not result.success
+    assert result.message.startswith("design.max_seconds = 1 s reached: stopped after"), result.message
+    assert result.elapsed_s < 3.0 and result.iterations < 4 * 100
+    assert result.bag_path and result.n_points == result.branch.n_points > 0  # the best so far: its branch
 
-    from mlg_ros.client.client import design_action_client
-    from mlg_ros.nodes.sweep_node import SweepNode
 
-    ns = f"{ros_namespace}_capped"  # a second node: its own namespace, so its action is its own
-    node = SweepNode(context=ros_context, namespace=ns,
-                     parameter_overrides=[Parameter("bag_directory", value=str(tmp_path)),
-                                          Parameter("design.max_seconds", value=1.0)])  # fmt: skip
-    client = rclpy.create_node("mlg_test_design_capped", namespace=ns, context=ros_context)
-    action = design_action_client(client, f"{ns}/design")
-    spinner = Spinner(ros_context, [node, client], threads=6)
-    try:
-        assert action.wait_for_server(timeout_sec=30.0)
-        # three variables from four starts: several seconds (test_cancel... stops the same goal)
-        goal = _goal(DesignRequest(GearParams(), DesignSpec(), multistart=True))
-        status, result, _ = run_goal(action, goal, TIMEOUT)
-        assert status == GoalStatus.STATUS_ABORTED and not result.success
-        assert result.message.startswith("design.max_seconds = 1 s reached: stopped after"), result.message
-        assert result.elapsed_s < 3.0 and result.iterations < 4 * 100
-        assert result.bag_path and result.n_points == result.branch.n_points > 0  # the best so far: its branch
-    finally:
-        spinner.close()
+def test_shutdown_aborts_a_running_design_with_interrupted(ros_context, ros_namespace, tmp_path):
+    with _own_node(ros_context, f"{ros_namespace}_stopped", tmp_path) as (node, action):
+        seen = []
+        handle = send_goal(action, _goal(LONG), lambda m: seen.append(m.feedback))
+        assert handle.accepted
+        wait_for(lambda: len(seen) >= 2, TIMEOUT, "two iterations")
+        node._stopping.set()  # what SIGINT / SIGTERM do first (spin_until_signalled)
+        response = wait_future(handle.get_result_async(), TIMEOUT, "the result after the shutdown")
+        assert node.stop_runs(timeout=TIMEOUT)
+    result = response.result
+    assert response.status == GoalStatus.STATUS_ABORTED and result.interrupted and not result.success
+    assert result.message.startswith("aborted: node shutting down; cancelled: stopped after"), result.message
