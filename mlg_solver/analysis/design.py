@@ -35,7 +35,7 @@ from scipy.optimize import minimize
 
 from mlg_solver.analysis.cases import DEFAULT_CASE
 from mlg_solver.analysis.metrics import DEFAULT_START, PeakKind
-from mlg_solver.analysis.retraction import _members_of, _Samples, _samples
+from mlg_solver.analysis.retraction import rescaled_members, RescaleSamples, rescale_samples
 from mlg_solver.analysis.sensitivity import ACTUATOR_NAMES, force_partials, length_partials, work_partials
 from mlg_solver.analysis.sizing import ActuatorSizing, SizingInputs, size_actuator
 from mlg_solver.gears.kinematics import actuator_length
@@ -174,7 +174,7 @@ class DesignResult:
 class _CaseData:
     name: str
     unlock_force: float
-    samples: _Samples  # the case's required moment on its angles (hardpoints of the baseline)
+    samples: RescaleSamples  # the case's required moment on its angles (hardpoints of the baseline)
     gear: GearParams  # the baseline gear under the case, at its unlock force
 
 
@@ -192,7 +192,7 @@ class DesignEvaluator:
         self.data = []
         for c in self.cases:
             pc = c.apply(params)
-            smp = _samples(pc, spec.theta_start, spec.theta_end, "fixed")
+            smp = rescale_samples(pc, spec.theta_start, spec.theta_end, "fixed")
             base = smp.base
             if base.stop_reason != "state_bound" or abs(base.theta_end - spec.theta_end) > 1e-9:
                 raise ParameterError("cases", f"{c.name}: the retraction branch stops at Theta1 = "
@@ -225,7 +225,7 @@ class DesignEvaluator:
         if not self.hardpoints:
             return d.samples, None
         st = statics(d.samples.theta, pc.replace(unlock_force=d.unlock_force), d.unlock_force)
-        return _Samples(d.samples.base, d.samples.theta, st.z, st.required_moment), st
+        return RescaleSamples(d.samples.base, d.samples.theta, st.z, st.required_moment), st
 
     def evaluate(self, x, gradients=True) -> dict:
         """Per case: candidates (kind, Theta1, F) and their gradients, work and its gradient; the
@@ -250,7 +250,7 @@ class DesignEvaluator:
             smp, st = self._case_samples(d, pc)
             if st is not None:
                 margin = min(margin, _assembly_margin(st))
-            mem = _members_of([pc], [0.0], smp)[0]
+            mem = rescaled_members([pc], [0.0], smp)[0]
             F = mem.actuator_force
             ends = [(PeakKind.START, sp.theta_start, float(F[0])), (PeakKind.RETRACTED_HOLD, float(smp.theta[-1]), float(F[-1]))]
             maxima = [(PeakKind.FOLD_MAXIMUM, f.theta1, f.actuator_force) for f in mem.folds if f.kind == "maximum"]
@@ -443,7 +443,7 @@ def batch_peaks(ev: DesignEvaluator, xs) -> tuple[np.ndarray, np.ndarray]:
     eff = np.full(len(xs), np.inf)
     for d, case in zip(ev.data, ev.cases):
         pcs = [ev.case_params(d, case, x) for x in xs]
-        for i, m in enumerate(_members_of(pcs, list(range(len(pcs))), d.samples)):
+        for i, m in enumerate(rescaled_members(pcs, list(range(len(pcs))), d.samples)):
             peak[i] = max(peak[i], m.metrics.peak_force)
             eff[i] = min(eff[i], m.metrics.efficiency)
     ok = np.ones(len(xs), bool)

@@ -34,7 +34,7 @@ from typing import Callable, Iterable, Iterator
 import numpy as np
 
 from mlg_solver.analysis.metrics import DEFAULT_START
-from mlg_solver.analysis.retraction import _check_range, _members_of, _samples, compute_branch
+from mlg_solver.analysis.retraction import _check_range, rescaled_members, rescale_samples, compute_branch
 from mlg_solver.analysis.cases import DEFAULT_CASE
 from mlg_solver.gears.gearfile import CASE_SECTION, SECTIONS, LoadCase
 from mlg_solver.gears.params import GearParams, ParameterError, apply_overrides, finite_number, split_stay_name
@@ -311,8 +311,8 @@ def run_group(base: GearParams, names, group: BranchGroup, opts: RunOptions = Ru
             rescaled.append(d)
             pms.append(pm)
     if rescaled:
-        smp = _samples(p_run, opts.theta_start, opts.theta_end, "fixed", N_GRID, base=br)
-        for d, m in zip(rescaled, _members_of(pms, [d.id for d in rescaled], smp)):
+        smp = rescale_samples(p_run, opts.theta_start, opts.theta_end, "fixed", N_GRID, base=br)
+        for d, m in zip(rescaled, rescaled_members(pms, [d.id for d in rescaled], smp)):
             rows[d.id] = _row(d, case, status, why, m.metrics, m.folds)
     return [rows[d.id] for d in group.designs]
 

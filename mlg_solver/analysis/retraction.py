@@ -229,8 +229,10 @@ def member_params(params: GearParams, vary, value: float) -> GearParams:
 
 
 @dataclass
-class _Samples:
-    """Closed-form statics on a branch's angles plus a uniform grid (shared by family members)."""
+class RescaleSamples:
+    """Closed-form statics on a branch's angles plus a uniform grid, shared by every design that
+    differs only in the actuator (family members, design candidates, explored designs): each
+    rescales the required moment exactly (:func:`rescaled_members`)."""
 
     base: RetractionBranch
     theta: np.ndarray  # descending [rad]
@@ -238,16 +240,16 @@ class _Samples:
     required_moment: np.ndarray
 
 
-def _samples(params, theta_start, theta_end, unlock, n_grid=721, base=None) -> _Samples:
+def rescale_samples(params, theta_start, theta_end, unlock, n_grid=721, base=None) -> RescaleSamples:
     base = base or compute_branch(params, theta_start, theta_end, unlock)
     fu = base.unlock_force
     grid = np.linspace(theta_start, base.theta_end, n_grid)
     theta = np.unique(np.concatenate([base.theta1, grid]))[::-1]
     st = statics(theta, params.replace(unlock_force=fu), fu)
-    return _Samples(base, theta, st.z, st.required_moment)
+    return RescaleSamples(base, theta, st.z, st.required_moment)
 
 
-def _member(params, vary, v, smp: _Samples, locate=True) -> FamilyMember:
+def _member(params, vary, v, smp: RescaleSamples, locate=True) -> FamilyMember:
     return _members(params, vary, [v], smp, locate)[0]
 
 
@@ -334,13 +336,13 @@ def _refine_folds(p_run, fu, lo, hi, a, b, psi, tol=1e-13, d=1e-5, max_iter=60):
     return root
 
 
-def _members(params, vary, values, smp: _Samples, locate=True) -> list:
+def _members(params, vary, values, smp: RescaleSamples, locate=True) -> list:
     p_run = params.replace(unlock_force=smp.base.unlock_force)
     pms = [member_params(p_run, vary, v) for v in values]
-    return _members_of(pms, values, smp, locate)
+    return rescaled_members(pms, values, smp, locate)
 
 
-def _members_of(pms, values, smp: _Samples, locate=True) -> list:
+def rescaled_members(pms, values, smp: RescaleSamples, locate=True) -> list:
     """Family members of designs ``pms`` (GearParams at the samples' unlock force that differ
     from each other only in the actuator geometry; ``values`` their psi_d or b), all at once:
     every design rescales the shared required moment, every fold of every design is located in
@@ -402,7 +404,7 @@ def family(params=None, vary="psi_d", values=(), theta_start=DEFAULT_START, thet
     base = None
     smp = None
     if method == "rescale":
-        smp = _samples(params, theta_start, theta_end, unlock, n_grid)
+        smp = rescale_samples(params, theta_start, theta_end, unlock, n_grid)
         base = smp.base
     if method == "rescale":
         members = _members(params, vary, values, smp)
@@ -475,7 +477,7 @@ def fold_curve_run(params=None, vary="psi_d", start=None, stop=None, kind="maxim
         if cands:
             found = (float(v), cands[0])
             break
-    smp = samples if (samples is not None or found or path) else _samples(p_run, theta_start, theta_end, fu)
+    smp = samples if (samples is not None or found or path) else rescale_samples(p_run, theta_start, theta_end, fu)
     for v in np.linspace(start, stop, 60) if found is None and path is None else ():
         m = _member(p_run, vary, float(v), smp, locate=False)
         dF = np.diff(m.actuator_force)
@@ -574,4 +576,5 @@ def parameter_stream(params: GearParams, name: str, theta1: float, lam_min=-math
 __all__ = [
     "GearFold", "RetractionBranch", "branch_stream", "compute_branch", "Family", "FamilyMember", "family",
     "FoldCurve", "fold_curve_run", "parameter_stream", "EventPoint", "BranchRun", "member_params",
+    "RescaleSamples", "rescale_samples", "rescaled_members",
 ]  # fmt: skip

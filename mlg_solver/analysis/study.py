@@ -21,7 +21,7 @@ import numpy as np
 
 from mlg_solver.analysis.metrics import DEFAULT_START
 from mlg_solver.gears.params import GearParams
-from mlg_solver.analysis.retraction import Family, FoldCurve, Family as _F, _members_of, _samples, fold_curve_run
+from mlg_solver.analysis.retraction import Family, FoldCurve, fold_curve_run, rescale_samples, rescaled_members
 
 B_FRACTIONS = (0.10, 0.15, 0.20, 0.25, 0.30, 0.35)
 
@@ -193,7 +193,7 @@ def run_study(params: GearParams | None = None, out_dir: str | None = "out/study
     curves: dict = {}
     # The sidestay's states and internal forces do not depend on the actuator: one continuation
     # branch (plus a grid) serves every design; each design rescales F_act = M_req / (b sin psi).
-    smp = _samples(base.with_actuator(psi_d=math.radians(6.0)), DEFAULT_START, 0.0, unlock)
+    smp = rescale_samples(base.with_actuator(psi_d=math.radians(6.0)), DEFAULT_START, 0.0, unlock)
     # every member of every family at once (one batch of fold locations, one work integral)
     t_f = time.perf_counter()
     fu = smp.base.unlock_force
@@ -201,14 +201,14 @@ def run_study(params: GearParams | None = None, out_dir: str | None = "out/study
     p_run = base.replace(unlock_force=fu)
     designs = [pb.with_actuator(psi_d=float(v)) for pb in (p_run.with_actuator(b=frac * L1) for frac in b_fractions)
                for v in psi_r]  # fmt: skip
-    everyone = _members_of(designs, list(psi_r) * len(b_fractions), smp)
+    everyone = rescaled_members(designs, list(psi_r) * len(b_fractions), smp)
     t_f = (time.perf_counter() - t_f) / max(len(b_fractions), 1)
     for n_b, frac in enumerate(b_fractions):
         if should_stop is not None and should_stop():
             break
         pb = base.with_actuator(b=frac * L1, psi_d=math.radians(6.0))
         members = everyone[n_b * len(psi) : (n_b + 1) * len(psi)]
-        fams[frac] = _F("psi_d", members, smp.base, "rescale", t_f)
+        fams[frac] = Family("psi_d", members, smp.base, "rescale", t_f)
         if on_progress:
             on_progress(f"family b = {100 * frac:.0f}% L1")
         m6 = members[int(np.argmin(np.abs(psi - 6.0)))]

@@ -14,9 +14,9 @@ from mlg_solver.analysis.retraction import (
     _fold_brackets,
     _fold_measure,
     _members,
-    _members_of,
+    rescaled_members,
     _refine_folds,
-    _samples,
+    rescale_samples,
 )
 from mlg_solver.analysis.study import _family_rows
 from mlg_solver.gears.kinematics import actuator_lever
@@ -27,7 +27,7 @@ from mlg_solver.gears.params import GearParams
 def setup():
     p = GearParams()
     base = p.with_actuator(a=0.10 * p.L1, psi_d=math.radians(6.0))
-    smp = _samples(base, DEFAULT_START, 0.0, "start")
+    smp = rescale_samples(base, DEFAULT_START, 0.0, "start")
     return base.replace(unlock_force=smp.base.unlock_force), smp
 
 
@@ -75,7 +75,7 @@ def test_batched_members_equal_per_family_members(setup):
     psi = np.radians([1.0, 6.0, 30.0, 60.0])
     fams = [p_run.with_actuator(b=f * p_run.L1) for f in (0.1, 0.3)]
     per = [m for pb in fams for m in _members(pb, "psi_d", psi, smp)]
-    batch = _members_of([pb.with_actuator(psi_d=float(v)) for pb in fams for v in psi], list(psi) * 2, smp)
+    batch = rescaled_members([pb.with_actuator(psi_d=float(v)) for pb in fams for v in psi], list(psi) * 2, smp)
     assert len(per) == len(batch) == 8
     for m1, m2 in zip(per, batch):
         assert m1.value == m2.value
