@@ -85,9 +85,7 @@ def build(n_stays: int, directory: Path | None = None) -> Path:
     target = directory / f"mlg_gear{n_stays}_{source_hash(n_stays)}.so"
     if target.exists():
         return target
-    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise FileNotFoundError("no C compiler (gcc or cc) on PATH")
+    cc = _compiler()
     import casadi as ca
 
     fns = casadi_functions(layout_for(n_stays))
@@ -107,10 +105,23 @@ def build(n_stays: int, directory: Path | None = None) -> Path:
         so_tmp = Path(tmp) / target.name
         subprocess.run([cc, "-shared", "-o", str(so_tmp), *(o for o, _ in jobs), "-lm"], check=True, capture_output=True)
         os.replace(so_tmp, target)  # atomic: concurrent builders leave one complete file
-    for stale in directory.glob(f"mlg_gear{n_stays}_*.so"):  # libraries of older equations
-        if stale != target:
-            stale.unlink(missing_ok=True)  # a process that loaded it keeps its mapping
+    _prune(directory, f"mlg_gear{n_stays}_*.so", target)  # libraries of older equations
     return target
+
+
+def _compiler() -> str:
+    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise FileNotFoundError("no C compiler (gcc or cc) on PATH")
+    return cc
+
+
+def _prune(directory: Path, pattern: str, keep: Path) -> None:
+    """Remove the cached libraries matching ``pattern`` but ``keep`` (older sources); a process
+    that loaded one keeps its mapping."""
+    for stale in directory.glob(pattern):
+        if stale != keep:
+            stale.unlink(missing_ok=True)
 
 
 class _CFunction:
@@ -262,7 +273,7 @@ class CompiledGear:
 
 
 CORRECTOR_SOURCE = Path(__file__).with_name("corrector.c")
-CORRECTOR_CFLAGS = ("-O3", "-march=native", "-fPIC")
+CORRECTOR_CFLAGS = ("-O3", "-fPIC")
 CORRECTOR_STATUS = {1: "not converged", 2: "residual not finite", 3: "singular bordered matrix",
                     4: "moved farther than the step", 5: "generated function failed"}  # fmt: skip
 
@@ -275,18 +286,14 @@ def build_corrector(directory: Path | None = None) -> Path:
     target = directory / f"mlg_corrector_{key}.so"
     if target.exists():
         return target
-    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise FileNotFoundError("no C compiler (gcc or cc) on PATH")
+    cc = _compiler()
     directory.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         so_tmp = Path(tmp) / target.name
         subprocess.run([cc, *CORRECTOR_CFLAGS, "-shared", "-o", str(so_tmp), str(CORRECTOR_SOURCE), "-lm"],
                        check=True, capture_output=True)  # fmt: skip
         os.replace(so_tmp, target)
-    for stale in directory.glob("mlg_corrector_*.so"):
-        if stale != target:
-            stale.unlink(missing_ok=True)
+    _prune(directory, "mlg_corrector_*.so", target)
     return target
 
 
