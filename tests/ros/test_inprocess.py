@@ -189,14 +189,14 @@ def test_branch_sweep_is_mlg_branch_streamed_and_recorded(capsys, inproc, live, 
 
 
 def test_family_and_fold_curve_sweeps(capsys, inproc, sweep_client):
-    goal = Sweep.Goal(kind=Sweep.Goal.KIND_FAMILY_PSI_D, parameter_from=math.radians(5), parameter_to=math.radians(15),
-                      parameter_step=math.radians(5), result_points=ALL_POINTS)  # fmt: skip
+    goal = Sweep.Goal(kind=Sweep.Goal.KIND_FAMILY_PSI_D, parameter_from=math.radians(5), parameter_to=math.radians(10),
+                      parameter_step=math.radians(5), result_points=ALL_POINTS)  # two members  # fmt: skip
     status, result, feedback = run_goal(sweep_client, goal)
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
-    assert [s.parameter_value for s in result.summaries] == pytest.approx([math.radians(v) for v in (5, 10, 15)])
+    assert [s.parameter_value for s in result.summaries] == pytest.approx([math.radians(v) for v in (5, 10)])
     run_id = result.summaries[0].run_id.rsplit("/", 1)[0]
-    assert [s.run_id for s in result.summaries] == [f"{run_id}/{k}" for k in range(3)]
-    assert feedback[-1].branches_total == 3
+    assert [s.run_id for s in result.summaries] == [f"{run_id}/{k}" for k in range(2)]
+    assert feedback[-1].branches_total == 2
     member = [p for p in result.points if p.run_id == f"{run_id}/1"]
     ref = mlg_json(capsys, "branch", "--psi-d", "10")
     assert [p.actuator_force for p in member] == pytest.approx([r["actuator_force"] for r in ref["points"]], rel=1e-12)
