@@ -263,7 +263,7 @@ fi
 # software Vulkan (llvmpipe). Installed with apt when this runs as root and it is missing;
 # elsewhere the screenshot test is skipped and says why.
 phase_start vulkan
-if ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1' && compgen -G '/usr/share/vulkan/icd.d/*.json' >/dev/null; then
+if ldconfig -p 2>/dev/null | grep 'libvulkan\.so\.1' >/dev/null && compgen -G '/usr/share/vulkan/icd.d/*.json' >/dev/null; then
   phase_end vulkan "present"
 elif [[ "$(id -u)" == 0 ]] && command -v apt-get >/dev/null; then
   log "vulkan: installing mesa-vulkan-drivers libvulkan1 (software Vulkan for the viewer screenshots)"
