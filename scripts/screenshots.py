@@ -1,13 +1,15 @@
 """`make screenshots`: PNGs of the rerun replay at three points of the retraction, in docs/figures.
 
-Records two sweeps as the sweep node records them (mlg_ros.replay.samples: the default gear's
-retraction branch, and a psi_d family 1..56 deg in steps of 5 deg), replays each to an .rrd
+Records three sweeps as the sweep node records them (mlg_ros.replay.samples: the default gear's
+retraction branch, a psi_d family 1..56 deg in steps of 5 deg, and the retraction branch of the
+two-stay gear gears/dual_sidestay.toml), replays each to an .rrd
 (`mlg replay`), opens it in a headless rerun viewer (mlg_ros.replay.screenshot) and saves the
 whole viewer at the first point of the retraction (Theta1 at its start, the gear down), near its
 middle and at its last point (the gear up):
 
     docs/figures/replay_branch_1.png .. replay_branch_3.png
     docs/figures/replay_family_1.png .. replay_family_3.png
+    docs/figures/replay_dual_1.png .. replay_dual_3.png
 
 Needs a Vulkan driver (on a machine without a GPU Mesa's llvmpipe: apt-get install
 mesa-vulkan-drivers libvulkan1); says why and exits 1 when there is none.
@@ -29,11 +31,13 @@ PNG_WIDTH = 1600  # [px] of the saved PNGs (the viewer paints 1920 x 1080)
 
 def sweeps():
     from mlg_ros.nodes import compute
+    from mlg_solver.gears.gearfile import load_gear
 
     return {
         "branch": compute.SweepSpec(kind="branch"),
         "family": compute.SweepSpec(kind="family_psi_d", parameter_from=math.radians(1),
                                     parameter_to=math.radians(56), parameter_step=math.radians(5)),  # fmt: skip
+        "dual": compute.SweepSpec(kind="branch", params=load_gear(REPO / "gears" / "dual_sidestay.toml")),
     }
 
 
