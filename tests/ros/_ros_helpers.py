@@ -92,8 +92,9 @@ class NodeProcess:
         return self.proc.pid
 
     def log(self) -> str:
-        self._log.flush()
-        return self.log_path.read_text(errors="replace")
+        if not self._log.closed:
+            self._log.flush()
+        return f"[exit status {self.proc.returncode}]\n" + self.log_path.read_text(errors="replace")
 
     def signal(self, sig) -> None:
         if self.proc.poll() is None:

@@ -299,7 +299,7 @@ def test_nodes_bind_udp_on_loopback_only(inproc, ros_domain, tmp_path):
         addresses = _udp_addresses(proc.pid)
         assert addresses and set(addresses) == {"127.0.0.1"}, addresses
     finally:
-        assert proc.stop() == 0, proc.log()
+        proc.stop()  # (a clean exit on SIGINT is tested in test_signals.py)
 
 
 def test_loopback_flag_selects_the_profile(monkeypatch):
