@@ -454,6 +454,19 @@ def blueprint(r: Recording, layout: Layout):
     )
 
 
+def _cursor_to_first_point(port: int, r, out) -> None:
+    """Put the spawned viewer's time cursor, paused, on the retraction's first point (the
+    blueprint has no field for the cursor; rerun.experimental.ViewerClient sets it)."""
+    try:
+        from rerun.experimental import ViewerClient
+
+        first = int(theta1_mdeg(scene3d.gear_branch(r.branches).theta1)[0])
+        ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy").set_time(TIMELINE, sequence=first,
+                                                                            play_state="paused")  # fmt: skip
+    except Exception as exc:  # an experimental API: the replay stands without it
+        print(f"  note: the viewer opened at the timeline's start, not the first point ({exc})", file=out)
+
+
 def replay(bag, save=None, spawn=False, serve=False, port=None, wait=None, out=None) -> int:
     """Read ``bag`` (a path, or a list of paths: their force curves in one recording, see
     :func:`combine`) and send it to rerun: a .rrd file, a spawned viewer, and/or a local gRPC server."""
@@ -485,6 +498,8 @@ def replay(bag, save=None, spawn=False, serve=False, port=None, wait=None, out=N
     rec.set_sinks(*sinks)
     rec.send_blueprint(blueprint(r, log_recording(rec, r)))
     rec.flush()
+    if spawn:
+        _cursor_to_first_point(vport, r, out)
     state = "complete" if r.complete else f"INCOMPLETE ({r.problem})"
     if len(bags) > 1:
         print(f"mlg replay: {len(bags)} bags: " + ", ".join(os.fspath(b) for b in bags), file=out)
