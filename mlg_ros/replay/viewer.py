@@ -454,7 +454,7 @@ def blueprint(r: Recording, layout: Layout):
     )
 
 
-def _cursor_to_first_point(port: int, r, out) -> None:
+def cursor_to_first_point(port: int, r, out) -> None:
     """Put the spawned viewer's time cursor, paused, on the retraction's first point (the
     blueprint has no field for the cursor; rerun.experimental.ViewerClient sets it)."""
     try:
@@ -499,7 +499,7 @@ def replay(bag, save=None, spawn=False, serve=False, port=None, wait=None, out=N
     rec.send_blueprint(blueprint(r, log_recording(rec, r)))
     rec.flush()
     if spawn:
-        _cursor_to_first_point(vport, r, out)
+        cursor_to_first_point(vport, r, out)
     state = "complete" if r.complete else f"INCOMPLETE ({r.problem})"
     if len(bags) > 1:
         print(f"mlg replay: {len(bags)} bags: " + ", ".join(os.fspath(b) for b in bags), file=out)

@@ -48,6 +48,12 @@ def test_viewer_renders_the_replay(bags, tmp_path):
         assert rec.current_timeline == "theta1_mdeg" and rec.current_time == int(th.min())
         time.sleep(0.5)  # playing, the cursor would have moved by about 15 frames
         assert viewer.state().recordings[0].current_time == int(th.min()), "the recording plays on its own"
+        # what `mlg replay --spawn` does next: the cursor to the retraction's first point, paused
+        from mlg_ros.replay.viewer import cursor_to_first_point, combine
+
+        cursor_to_first_point(viewer.port, combine([load_recording(bags["branch"])]), None)
+        time.sleep(0.5)
+        assert viewer.state().recordings[0].current_time == first
         whole = _pixels(viewer.shot(tmp_path / "viewer.png"))
         assert whole.shape[:2] == (720, 1280)
         _not_blank(whole, "the viewer", min_share=0.02)
