@@ -9,7 +9,7 @@ import argparse
 import os
 import sys
 
-from mlg_solver.cli.main import EXIT_BAD_INPUT, EXIT_OK
+from mlg_solver.cli.main import EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK
 
 
 def cmd_replay(args) -> int:
@@ -40,7 +40,14 @@ def cmd_replay(args) -> int:
     if not (save or args.spawn or args.serve):
         save = os.path.splitext(files[0])[0] + ".rrd"  # in the (first) bag's run directory
     bags = files if len(files) > 1 else files[0]
-    replay(bags, save=save, spawn=args.spawn, serve=args.serve, port=args.port, wait=args.serve_seconds)
+    try:
+        replay(bags, save=save, spawn=args.spawn, serve=args.serve, port=args.port, wait=args.serve_seconds)
+    except RuntimeError as exc:  # the spawned viewer never listened (no display here, say)
+        if not args.spawn:
+            raise
+        print(f"mlg: error: the rerun viewer did not start or could not be reached ({exc}); on a machine "
+              "without a display save the recording instead: --save FILE.rrd", file=sys.stderr)  # fmt: skip
+        return EXIT_FAIL
     return EXIT_OK
 
 
