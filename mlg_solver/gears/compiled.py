@@ -308,56 +308,42 @@ def corrector_library() -> ctypes.CDLL:
     return lib
 
 
-class NativeCorrector:
-    """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated Jacobian (its input
-    and output buffers) for one selection of unknowns: ``cols`` (indices in z of u), lam in z
-    (``lam_in_p`` False) or in p at ``lam_idx``. :meth:`correct` runs Newton from x in place and
-    leaves the tangent at the converged point in :attr:`tangent`. The caller writes the fixed
-    values into the gear's input buffers first (``gear.inputs``); this writes only u and lam."""
+_DP, _I64P, _IP, _VP = (ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong),
+                        ctypes.POINTER(ctypes.c_int), ctypes.c_void_p)  # fmt: skip
 
-    def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int, order=None):
+
+def _ptr(a: np.ndarray, kind=_DP):
+    return a.ctypes.data_as(kind)
+
+
+class _NativeStep:
+    """What corrector.c's two entry points share: one CompiledGear's buffers, a square system of
+    ``len(cols)`` unknowns, a continuation state x of ``size`` and a residual of ``n_rows`` rows,
+    the per-call arrays copied into fixed buffers (a pointer conversion costs more than a copy),
+    and the call ``fn(*fixed, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight, *bufs)``.
+    Subclasses set ``_fixed`` and ``_bufs`` (after the common ones: x, row, rinv, weight)."""
+
+    def __init__(self, gear: "CompiledGear", cols, name: str, argtypes: list, size: int, n_rows: int):
         if gear.backend != "c":
             raise ValueError("the native corrector needs the compiled backend")
-        lib = corrector_library()
-        self._fn = fn = lib.mlg_correct
-        dp, i64p, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong), ctypes.POINTER(ctypes.c_int)
-        fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, i64p, dp, dp, dp, ctypes.c_int,
-                       ctypes.c_int, i64p, ctypes.c_int, ctypes.c_longlong, ip, ip, dp, dp, ctypes.c_double, dp,
-                       ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, dp, dp, ip, ip, dp, dp, dp,
-                       dp]  # fmt: skip
-        jac = gear._jac
         self.gear = gear
         self.n = n = len(cols)
-        n_eq = gear.layout.n_equations
-        if n != n_eq:
-            raise ValueError(f"the corrector needs a square system: {n} unknowns, {n_eq} equations")
+        if n != gear.layout.n_equations:
+            raise ValueError(f"the corrector needs a square system: {n} unknowns, {gear.layout.n_equations} equations")
+        self._fn = fn = getattr(corrector_library(), name)
+        fn.restype = ctypes.c_int
+        fn.argtypes = argtypes
         self._cols = np.ascontiguousarray(cols, dtype=np.int64)
-        # the block order: positions of the unknowns (lam last) and of the rows (the arclength
-        # row last) in the factored matrix; identity when not given
-        pc, pr = order if order is not None else (np.arange(n + 1), np.arange(n + 1))
-        self._pc, self._pr = (np.ascontiguousarray(a, dtype=np.intc) for a in (pc, pr))
-        if sorted(self._pc) != list(range(n + 1)) or sorted(self._pr) != list(range(n + 1)):
-            raise ValueError("order must be two permutations of 0..n")
-        self._nz = np.zeros(n + 1, dtype=np.intc)
-        self.mat = np.zeros((n + 1) * (n + 1))
-        self._piv = np.zeros(n + 1, dtype=np.intc)
-        self._vec = np.zeros(n + 1)
-        self._start = np.zeros(n + 1)
-        self.tangent = np.zeros(n + 1)
-        self._info = np.zeros(2)
-        # the per-call arrays are copied into fixed buffers (a pointer conversion costs more)
-        self._x, self._row, self._rinv, self._weight = (np.zeros(n + 1), np.zeros(n + 1), np.zeros(n_eq),
-                                                        np.zeros(n + 1))  # fmt: skip
-        ptr = lambda a, t=dp: a.ctypes.data_as(t)  # noqa: E731
-        self._fixed = (ctypes.cast(jac._fn, ctypes.c_void_p), ctypes.cast(jac._arg, ctypes.c_void_p),
-                       ctypes.cast(jac._res, ctypes.c_void_p), ctypes.cast(jac._iw, i64p), jac._wp,
-                       ptr(gear._z), ptr(gear._p), n_eq, n, ptr(self._cols, i64p), int(bool(lam_in_p)),
-                       int(lam_idx), ptr(self._pc, ip), ptr(self._pr, ip))  # fmt: skip
-        self._bufs = (ptr(self.mat), ptr(self._piv, ip), ptr(self._nz, ip), ptr(self._vec), ptr(self._start),
-                      ptr(self.tangent), ptr(self._info))  # fmt: skip
-        self._xp, self._rowp, self._rinvp, self._weightp = (ptr(a) for a in (self._x, self._row, self._rinv,
-                                                                              self._weight))  # fmt: skip
+        self._x, self._row, self._weight, self.tangent = (np.zeros(size) for _ in range(4))
+        self._rinv = np.zeros(n_rows)
+        self._xp, self._rowp, self._rinvp, self._weightp = (_ptr(a) for a in (self._x, self._row, self._rinv,
+                                                                               self._weight))  # fmt: skip
+
+    @staticmethod
+    def _generated(f: "_CFunction") -> list:
+        """A generated function's pointer and its argument, result and work arrays."""
+        return [ctypes.cast(f._fn, _VP), ctypes.cast(f._arg, _VP), ctypes.cast(f._res, _VP),
+                ctypes.cast(f._iw, _I64P), f._wp]  # fmt: skip
 
     def correct(self, x: np.ndarray, row: np.ndarray, rhs: float, rinv: np.ndarray, tol: float, ctol: float,
                 max_iter: int, max_dist: float, weight: np.ndarray) -> tuple[int, int, float]:
@@ -375,7 +361,37 @@ class NativeCorrector:
         return status, int(self._info[0]), float(self._info[1])
 
 
-class NativeFoldCorrector:
+_TAIL = [_DP, _DP, ctypes.c_double, _DP, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, _DP]
+
+
+class NativeCorrector(_NativeStep):
+    """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated Jacobian (its input
+    and output buffers) for one selection of unknowns: ``cols`` (indices in z of u), lam in z
+    (``lam_in_p`` False) or in p at ``lam_idx``. :meth:`correct` runs Newton from x in place and
+    leaves the tangent at the converged point in :attr:`tangent`. The caller writes the fixed
+    values into the gear's input buffers first (``gear.inputs``); this writes only u and lam.
+    ``order``: the block order (positions of the unknowns, lam last, and of the rows, the
+    arclength row last, in the factored matrix); identity when not given."""
+
+    def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int, order=None):
+        n = len(cols)
+        argtypes = ([_VP, _VP, _VP, _I64P, _DP, _DP, _DP, ctypes.c_int, ctypes.c_int, _I64P, ctypes.c_int,
+                     ctypes.c_longlong, _IP, _IP] + _TAIL + [_DP, _IP, _IP, _DP, _DP, _DP, _DP])  # fmt: skip
+        super().__init__(gear, cols, "mlg_correct", argtypes, n + 1, gear.layout.n_equations)
+        pc, pr = order if order is not None else (np.arange(n + 1), np.arange(n + 1))
+        self._pc, self._pr = (np.ascontiguousarray(a, dtype=np.intc) for a in (pc, pr))
+        if sorted(self._pc) != list(range(n + 1)) or sorted(self._pr) != list(range(n + 1)):
+            raise ValueError("order must be two permutations of 0..n")
+        self._nz, self._piv = np.zeros(n + 1, dtype=np.intc), np.zeros(n + 1, dtype=np.intc)
+        self.mat, self._vec, self._start, self._info = np.zeros((n + 1) ** 2), np.zeros(n + 1), np.zeros(n + 1), np.zeros(2)
+        self._fixed = (*self._generated(gear._jac), _ptr(gear._z), _ptr(gear._p), gear.layout.n_equations, n,
+                       _ptr(self._cols, _I64P), int(bool(lam_in_p)), int(lam_idx), _ptr(self._pc, _IP),
+                       _ptr(self._pr, _IP))  # fmt: skip
+        self._bufs = (_ptr(self.mat), _ptr(self._piv, _IP), _ptr(self._nz, _IP), _ptr(self._vec), _ptr(self._start),
+                      _ptr(self.tangent), _ptr(self._info))  # fmt: skip
+
+
+class NativeFoldCorrector(_NativeStep):
     """corrector.c's ``mlg_fold_correct`` bound to one CompiledGear's generated Jacobian and
     second derivative: Newton on the fold system x = (u, v, lam, mu) with the normalisation
     weights ``nw`` (see the C source); lam and mu each a variable (in z) or a parameter (in p).
@@ -384,53 +400,26 @@ class NativeFoldCorrector:
     buffers (w, wp) first."""
 
     def __init__(self, gear: "CompiledGear", cols, lam_slot: tuple, mu_slot: tuple, nw):
-        if gear.backend != "c":
-            raise ValueError("the native corrector needs the compiled backend")
-        lib = corrector_library()
-        self._fn = fn = lib.mlg_fold_correct
-        dp, i64p, ip, vp = (ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong),
-                            ctypes.POINTER(ctypes.c_int), ctypes.c_void_p)  # fmt: skip
-        fn.restype = ctypes.c_int
-        fn.argtypes = ([vp, vp, vp, i64p, dp] * 2 + [dp, dp, dp, ctypes.c_int, i64p, ctypes.c_int, ctypes.c_longlong,
-                       ctypes.c_int, ctypes.c_longlong, dp, dp, dp, ctypes.c_double, dp, ctypes.c_double,
-                       ctypes.c_double, ctypes.c_int, ctypes.c_double, dp, dp, ip, dp, dp, dp, dp, dp, dp])  # fmt: skip
-        self.gear = gear
-        self.n = n = len(cols)
-        if n != gear.layout.n_equations:
-            raise ValueError(f"the corrector needs a square system: {n} unknowns, {gear.layout.n_equations} equations")
-        m, big = n + 1, 2 * n + 2
-        self._cols = np.ascontiguousarray(cols, dtype=np.int64)
+        n = len(cols)
+        m = n + 1
+        argtypes = ([_VP, _VP, _VP, _I64P, _DP] * 2 + [_DP, _DP, _DP, ctypes.c_int, _I64P, ctypes.c_int,
+                    ctypes.c_longlong, ctypes.c_int, ctypes.c_longlong, _DP] + _TAIL
+                    + [_DP, _IP, _DP, _DP, _DP, _DP, _DP, _DP])  # fmt: skip
+        super().__init__(gear, cols, "mlg_fold_correct", argtypes, 2 * n + 2, 2 * n + 1)
         self._nw = np.ascontiguousarray(nw, dtype=float)
         self._a, self._piv = np.zeros(m * m), np.zeros(m, dtype=np.intc)
         self._f, self._g, self._zc = np.zeros(3 * m), np.zeros(3 * n + 2), np.zeros(3 * m)
-        self._start, self.tangent, self._info = np.zeros(big), np.zeros(big), np.zeros(3)
-        self._x, self._row, self._rinv, self._weight = np.zeros(big), np.zeros(big), np.zeros(2 * n + 1), np.zeros(big)
-        ptr = lambda a, t=dp: a.ctypes.data_as(t)  # noqa: E731
-        fixed = []
-        for f in (gear._jac, gear._hess):
-            fixed += [ctypes.cast(f._fn, vp), ctypes.cast(f._arg, vp), ctypes.cast(f._res, vp),
-                      ctypes.cast(f._iw, i64p), f._wp]  # fmt: skip
-        self._fixed = (*fixed, ptr(gear._z), ptr(gear._p), ptr(gear._w), n, ptr(self._cols, i64p),
-                       int(lam_slot[0] == 1), int(lam_slot[1]), int(mu_slot[0] == 1), int(mu_slot[1]), ptr(self._nw))
-        self._xp, self._rowp, self._rinvp, self._weightp = (ptr(a) for a in (self._x, self._row, self._rinv,
-                                                                              self._weight))  # fmt: skip
-        self._bufs = (ptr(self._a), ptr(self._piv, ip), ptr(self._f), ptr(self._g), ptr(self._zc), ptr(self._start),
-                      ptr(self.tangent), ptr(self._info))  # fmt: skip
-        self.normal_form = float("nan")
+        self._start, self._info = np.zeros(2 * n + 2), np.array([0.0, np.nan, np.nan])
+        self._fixed = (*self._generated(gear._jac), *self._generated(gear._hess), _ptr(gear._z), _ptr(gear._p),
+                       _ptr(gear._w), n, _ptr(self._cols, _I64P), int(lam_slot[0] == 1), int(lam_slot[1]),
+                       int(mu_slot[0] == 1), int(mu_slot[1]), _ptr(self._nw))  # fmt: skip
+        self._bufs = (_ptr(self._a), _ptr(self._piv, _IP), _ptr(self._f), _ptr(self._g), _ptr(self._zc),
+                      _ptr(self._start), _ptr(self.tangent), _ptr(self._info))  # fmt: skip
 
-    def correct(self, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight) -> tuple[int, int, float]:
-        """As :meth:`NativeCorrector.correct`, for x = (u, v, lam, mu)."""
-        self._x[:] = x
-        self._row[:] = row
-        self._rinv[:] = rinv
-        self._weight[:] = weight
-        self.gear.owner = None
-        status = self._fn(*self._fixed, self._xp, self._rowp, rhs, self._rinvp, tol, ctol, max_iter, max_dist,
-                          self._weightp, *self._bufs)  # fmt: skip
-        if status == 0:
-            x[:] = self._x
-            self.normal_form = float(self._info[2])
-        return status, int(self._info[0]), float(self._info[1])
+    @property
+    def normal_form(self) -> float:
+        """The normal-form coefficient at the last converged point (NaN before one)."""
+        return float(self._info[2])
 
 
 _LOCAL = threading.local()
