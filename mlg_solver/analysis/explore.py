@@ -37,15 +37,22 @@ from mlg_solver.analysis.metrics import DEFAULT_START
 from mlg_solver.analysis.retraction import _check_range, rescaled_members, rescale_samples, compute_branch
 from mlg_solver.analysis.cases import DEFAULT_CASE
 from mlg_solver.gears.gearfile import CASE_SECTION, SECTIONS, LoadCase
-from mlg_solver.gears.params import GearParams, ParameterError, apply_overrides, finite_number, split_stay_name
+from mlg_solver.gears.layout import layout_for
+from mlg_solver.gears.params import (
+    STAY_FIELDS,
+    STAY_PARAM_NAMES,
+    GearParams,
+    ParameterError,
+    apply_overrides,
+    finite_number,
+    param_vector,
+    params_from_vector,
+    split_stay_name,
+)
 
 ACTUATOR_NAMES = ("a", "b", "psi_d_deg")
-# hardpoint coordinates under the gear layout's parameter names (GearLayout.param_names)
-COORDINATES = {
-    "A_X": ("A", 0), "A_Y": ("A", 1), "A_Z": ("A", 2),
-    "B_x": ("B", 0), "B_s": ("B", 1), "B_p": ("B", 2),
-    "E_x": ("E", 0), "E_s": ("E", 1), "E_p": ("E", 2),
-}  # fmt: skip
+# hardpoint coordinates: the gear layout's parameter names that are not whole fields (A_X .. E_p)
+COORDINATES = tuple(n for n in STAY_PARAM_NAMES if n not in STAY_FIELDS)
 N_GRID = 721  # uniform angles added to each branch's own for the rescaled members (as family)
 
 
@@ -147,20 +154,16 @@ class DesignSpace:
 def design_params(base: GearParams, assignments: dict) -> GearParams:
     """``base`` with ``{name: value}`` applied: names of ``--set`` (``apply_overrides``) and
     hardpoint coordinates (``A_X``, ``stay2.B_s``; the rest of the point kept)."""
-    overrides: dict = {}
-    points: dict = {}
-    for name, value in assignments.items():
-        k, bare = split_stay_name(name, base.n_stays)
-        if bare in COORDINATES:
-            point, i = COORDINATES[bare]
-            k = 0 if k is None else k
-            key = name[: len(name) - len(bare)] + point
-            coords = points.setdefault(key, list(getattr(base.stays[k], point)))
-            coords[i] = float(value)
-        else:
-            overrides[name] = value
-    overrides.update({key: tuple(c) for key, c in points.items()})
-    return apply_overrides(base, overrides)
+    coordinates = {n: v for n, v in assignments.items() if split_stay_name(n, base.n_stays)[1] in COORDINATES}
+    params = apply_overrides(base, {n: v for n, v in assignments.items() if n not in coordinates})
+    if not coordinates:
+        return params
+    layout = layout_for(params.n_stays)
+    vec = param_vector(params)
+    for name, value in coordinates.items():
+        k, bare = split_stay_name(name, params.n_stays)
+        vec[layout.param_index[layout.stay_prefix(k or 0) + bare]] = finite_number(name, value)
+    return params_from_vector(params, vec)
 
 
 # --------------------------------------------------------------------------------------------
