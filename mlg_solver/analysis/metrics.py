@@ -50,20 +50,24 @@ def start_point_unlock_force(params: GearParams, theta_start=DEFAULT_START) -> f
     return float(st.z[0, 31])
 
 
-def work(params: GearParams, theta_start, theta_end, unlock_force=None, panels=64, order=16) -> float:
+WORK_PANELS, WORK_ORDER = 64, 16  # the composite Gauss-Legendre rule of the work (and of its derivatives)
+
+
+def work(params: GearParams, theta_start, theta_end, unlock_force=None, panels=WORK_PANELS,
+         order=WORK_ORDER) -> float:  # fmt: skip
     """Actuator work [J] from theta_start to theta_end: integral of F dL = integral of M_req dTheta.
 
     Positive when the actuator does work on the gear (retraction from a larger angle).
     Panels are graded towards the start angle, where the dead point makes the curve steep.
     """
-    nodes, half, w = _work_rule(float(theta_start), float(theta_end), panels, order)
+    nodes, half, w = work_rule(float(theta_start), float(theta_end), panels, order)
     m = required_moment(params, nodes.ravel(), unlock_force).reshape(nodes.shape)
     # dL = lever dTheta and L decreases as Theta1 falls: W = -int_{start}^{end} M dTheta
     return float(-np.sum(half * w * m))
 
 
 @lru_cache(maxsize=64)
-def _work_rule(theta_start, theta_end, panels, order):
+def work_rule(theta_start, theta_end, panels, order):
     """The composite Gauss-Legendre rule of :func:`work`: nodes (panels, order), half widths, weights."""
     x, w = np.polynomial.legendre.leggauss(order)
     s = np.linspace(0.0, 1.0, panels + 1) ** 2  # dense near s = 0 (the start)
