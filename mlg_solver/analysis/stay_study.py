@@ -183,14 +183,17 @@ def stay_A(params: GearParams, stay: int, phi: float) -> tuple:
 def cone_angle(params: GearParams, stay: int) -> float:
     """The cone angle [rad] of the stay's present A (its direction from B projected onto the cone's
     (e1, e2) basis; exact when A lies on the cone)."""
-    s = params.stays[stay - 1]
-    A0 = np.array(stay_A(params, stay, 0.0))
-    A90 = np.array(stay_A(params, stay, math.pi / 2))
-    A180 = np.array(stay_A(params, stay, math.pi))
-    centre = 0.5 * (A0 + A180)
-    e1, e2 = A0 - centre, A90 - centre
-    d = np.asarray(s.A, float) - centre
+    centre, e1, e2 = cone_circle(params, stay)
+    d = np.asarray(params.stays[stay - 1].A, float) - centre
     return math.atan2(float(d @ e2) / float(e2 @ e2), float(d @ e1) / float(e1 @ e1))
+
+
+def cone_circle(params: GearParams, stay: int) -> tuple:
+    """(c, e1, e2) of the circle A(phi) = c + cos(phi) e1 + sin(phi) e2 that stay_A traces:
+    c the centre, e1 = A(0) - c, e2 = A(pi/2) - c."""
+    a0, a90, a180 = (np.array(stay_A(params, stay, a)) for a in (0.0, math.pi / 2, math.pi))
+    centre = 0.5 * (a0 + a180)
+    return centre, a0 - centre, a90 - centre
 
 
 def gear_at(params: GearParams, stay: int, phi: float) -> GearParams:
@@ -199,13 +202,10 @@ def gear_at(params: GearParams, stay: int, phi: float) -> GearParams:
 
 def phi_path(params: GearParams, stay: int) -> ParameterPath:
     """The cone angle of stay ``stay``'s A as one continuation parameter ``stay<k>.phi`` [rad]:
-    A(phi) = stay_A(phi) = c + cos(phi) e1 + sin(phi) e2 on the cone's circle (c the centre,
-    e1 = A(0) - c, e2 = A(pi/2) - c), so dA/dphi = -sin(phi) e1 + cos(phi) e2 exactly."""
-    lay = layout_for(params.n_stays)
-    pre = lay.stay_prefix(stay - 1)
-    a0, a90, a180 = (np.array(stay_A(params, stay, a)) for a in (0.0, math.pi / 2, math.pi))
-    centre = 0.5 * (a0 + a180)
-    e1, e2 = a0 - centre, a90 - centre
+    A(phi) = stay_A(phi) on the cone's circle (:func:`cone_circle`), so
+    dA/dphi = -sin(phi) e1 + cos(phi) e2 exactly."""
+    pre = layout_for(params.n_stays).stay_prefix(stay - 1)
+    _centre, e1, e2 = cone_circle(params, stay)
     return ParameterPath(
         name=f"stay{stay}.phi", targets=tuple(f"{pre}A_{c}" for c in "XYZ"),
         value=lambda phi: np.array(stay_A(params, stay, phi)),
