@@ -218,20 +218,11 @@ def register(sub):
     wp.add_argument("--json", action="store_true", help="accepted for symmetry: output is always JSON")
     wp.set_defaults(func=cmd_call_sweep)
 
-    from mlg_solver.analysis.design import DEFAULT_DEAD_LENGTH, DEFAULT_EFFICIENCY_MIN, DEFAULT_STROKE_MAX
+    from mlg_solver.cli.design import add_design_problem_options
 
     dp = csub.add_parser("design", help="actuator placement by optimisation through sweep_node's design action "
                          "(the problem of `mlg design`; the optimum's branch published and recorded)")  # fmt: skip
-    add_gear_options(dp)
-    dp.add_argument("--vary", default="a,b,psi_d",
-                    help="design variables, comma-separated: a, b, psi_d and hardpoints such as A_Y (default a,b,psi_d)")
-    dp.add_argument("--bound", action="append", default=[], metavar="NAME=LO:HI",
-                    help="box of a variable (SI; psi_d_deg in degrees); a hardpoint needs one")
-    dp.add_argument("--stroke-max", type=float, default=DEFAULT_STROKE_MAX, help=f"S_max [m] (default {DEFAULT_STROKE_MAX:g})")
-    dp.add_argument("--dead-length", type=float, default=DEFAULT_DEAD_LENGTH,
-                    help=f"retracted length >= stroke + this [m] (default {DEFAULT_DEAD_LENGTH:g})")  # fmt: skip
-    dp.add_argument("--efficiency-min", type=float, default=DEFAULT_EFFICIENCY_MIN,
-                    help=f"eta_min (default {DEFAULT_EFFICIENCY_MIN:g})")  # fmt: skip
+    add_design_problem_options(dp)
     dp.add_argument("--multistart", action="store_true",
                     help="also start from the best cells of a coarse grid (as `mlg design` does; slower)")
     dp.add_argument("--action", default="design", help="action name (default design)")

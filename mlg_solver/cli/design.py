@@ -258,11 +258,10 @@ def cmd_design(args) -> int:
     return EXIT_OK
 
 
-def register_design(sub):
+def add_design_problem_options(dp) -> None:
+    """The design problem's options (variables, boxes, limits): `mlg design` and `mlg call design`."""
     from mlg_solver.analysis.design import DEFAULT_DEAD_LENGTH, DEFAULT_EFFICIENCY_MIN, DEFAULT_STROKE_MAX
 
-    dp = sub.add_parser("design", help="actuator placement minimising the enveloping peak force (epigraph form, exact "
-                        "gradients, SLSQP) under stroke, fit, efficiency and box limits; sizing; Pareto front")  # fmt: skip
     add_gear_options(dp)
     dp.add_argument("--vary", default="a,b,psi_d",
                     help="design variables, comma-separated: a, b, psi_d and hardpoints such as A_Y, B_s, stay2.A_X "
@@ -275,6 +274,12 @@ def register_design(sub):
                     help=f"actuator length beyond its stroke [m]: retracted length >= stroke + this (default {DEFAULT_DEAD_LENGTH:g})")  # fmt: skip
     dp.add_argument("--efficiency-min", type=float, default=DEFAULT_EFFICIENCY_MIN,
                     help=f"eta_min (default {DEFAULT_EFFICIENCY_MIN:g})")  # fmt: skip
+
+
+def register_design(sub):
+    dp = sub.add_parser("design", help="actuator placement minimising the enveloping peak force (epigraph form, exact "
+                        "gradients, SLSQP) under stroke, fit, efficiency and box limits; sizing; Pareto front")  # fmt: skip
+    add_design_problem_options(dp)
     dp.add_argument("--c-bounds", default=None, metavar="LO:HI", help="box of Q's horizontal offset c [m] (default 0:1.5)")
     dp.add_argument("--grid", action="store_true", help="also the brute-force grid's best (b, psi_d) (--vary b,psi_d)")
     dp.add_argument("--pareto", action="store_true", help="also the Pareto front of peak force against stroke")
