@@ -19,7 +19,7 @@ demo: env
 	$(PY) -m mlg_ros.demo
 
 test: env
-	$(PY) -m pytest -q --basetemp=$(CURDIR)/.pytest_tmp tests
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadfile --basetemp=$(CURDIR)/.pytest_tmp tests
 
 AUTO_PY ?= /tmp/autovenv/bin/python
 

@@ -66,7 +66,7 @@ done
 
 # Requirements, all resolved against the constraints file.
 REQS_RUNTIME=(
-  numpy scipy pytest matplotlib casadi
+  numpy scipy pytest pytest-xdist matplotlib casadi
   "ros-jazzy-rclpy[fastrtps]" ros-jazzy-common-interfaces
   mcap mcap-ros2-support rosbags pyyaml
   "dask[distributed]" tqdm   # mlg explore: design-space runs on local processes or a Dask cluster
