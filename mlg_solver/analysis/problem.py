@@ -260,10 +260,12 @@ class GearProblem:
         return _FixedInputs(self, native)
 
     def block_order(self):
-        """(positions of the unknowns, positions of the rows) in the bordered matrix
+        """(positions of the unknowns, positions of the rows, blocks) in the bordered matrix
         [[dR/du, dR/dlam], [arclength row]] ordered in blocks: each sidestay's variables and
         equations together (stay 1, stay 2, ...), then the strut's, lam and the arclength row last.
-        The stays couple only through the strut, so the blocks factor without filling each other."""
+        The stays couple only through the strut, so the blocks factor without filling each other.
+        ``blocks``: each stay's [start, end) in that order when every stay has as many unknowns as
+        equations (the compiled LU then confines its work to a block), else empty."""
         L = self.layout
 
         def stay_of(name, pool):
@@ -277,7 +279,11 @@ class GearProblem:
         pc, pr = (np.empty(len(k), dtype=int) for k in (var_key, row_key))
         pc[np.argsort(var_key, kind="stable")] = np.arange(len(var_key))
         pr[np.argsort(row_key, kind="stable")] = np.arange(len(row_key))
-        return pc, pr
+        sizes = [var_key.count(s) for s in range(L.n_stays)]
+        square = sizes == [row_key.count(s) for s in range(L.n_stays)]
+        ends = np.cumsum(sizes)
+        blocks = tuple(zip((ends - sizes).tolist(), ends.tolist())) if square else ()
+        return pc, pr, blocks
 
     def native_fold_corrector(self, normalisation_weights):
         """The compiled corrector of fold curves (gears/corrector.c) in (lam, mu), with the

@@ -6,6 +6,8 @@ parameter) and generates C for three functions:
 
 * ``res(z, p) -> R``
 * ``jac(z, p) -> R, dR/dz, dR/dp`` (dense)
+* ``jacs(z, p) -> R, dR/dz, dR/dp`` (the structural nonzeros only, CasADi's compressed columns: what
+  the compiled corrector assembles its bordered matrix from, a tenth of the dense entries)
 * ``hess(z, p, w, wp) -> d/deps dR/dz (z + eps w, p + eps wp), d/deps dR/dp (...)``: the directional
   second derivatives that fold location, fold curves and cusp tests need.
 
@@ -35,7 +37,7 @@ from mlg_solver.gears.layout import GearLayout, layout_for
 
 _SOURCES = ("equations.py", "layout.py")  # with casadi_functions below: what the generated code depends on
 CFLAGS = ("-O1", "-fPIC")  # -O2 compiles twice as long for a few per cent
-_FUNCTIONS = ("res", "jac", "hess")
+_FUNCTIONS = ("res", "jac", "jacs", "hess")
 
 
 def cache_dir() -> Path:
@@ -72,6 +74,7 @@ def casadi_functions(layout: GearLayout):
     return {
         "res": ca.Function("mlg_res", [z, p], [r]),
         "jac": jac,
+        "jacs": ca.Function("mlg_jacs", [z, p], [r, ca.jacobian(r, z), ca.jacobian(r, p)]),
         "hess": ca.Function("mlg_hess", [z, p, w, wp], [fwd[1], fwd[2]]),
     }
 
@@ -159,6 +162,21 @@ class _CFunction:
             raise ArithmeticError("generated gear function failed")
 
 
+def _sparsity(lib, name: str, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(colind, row) of output k of a generated function, from its ``<name>_sparsity_out``
+    (CasADi's compressed columns: nrow, ncol, colind[ncol + 1], row[nnz]; or nrow, ncol, 1 when
+    dense)."""
+    fn = getattr(lib, name + "_sparsity_out")
+    fn.restype = ctypes.POINTER(ctypes.c_longlong)
+    fn.argtypes = [ctypes.c_longlong]
+    s = fn(k)
+    nrow, ncol = s[0], s[1]
+    if s[2] == 1 and ncol > 0:  # dense
+        return np.arange(ncol + 1, dtype=np.int64) * nrow, np.tile(np.arange(nrow, dtype=np.int64), ncol)
+    colind = np.array(s[2 : 3 + ncol], dtype=np.int64)
+    return colind, np.array(s[3 + ncol : 3 + ncol + colind[-1]], dtype=np.int64)
+
+
 class CompiledGear:
     """The generated functions of one topology. ``backend``: 'c' (compiled, cached) or 'casadi'
     (CasADi's virtual machine; no compiler needed). Not thread-safe: one instance per thread
@@ -179,8 +197,10 @@ class CompiledGear:
             lib = ctypes.CDLL(str(build(n_stays)))
             self._res = _CFunction(lib, "mlg_res", 2, [(ne,)])
             self._jac = _CFunction(lib, "mlg_jac", 2, [(ne,), (ne, nv), (ne, npar)])
+            self.jacs_pattern = [_sparsity(lib, "mlg_jacs", k) for k in (1, 2)]  # (colind, row) of dR/dz, dR/dp
+            self._jacs = _CFunction(lib, "mlg_jacs", 2, [(ne,)] + [(len(row),) for _, row in self.jacs_pattern])
             self._hess = _CFunction(lib, "mlg_hess", 4, [(ne, nv), (ne, npar)])
-            for f in (self._res, self._jac, self._hess):
+            for f in (self._res, self._jac, self._jacs, self._hess):
                 f.bind(0, self._z)
                 f.bind(1, self._p)
             self._hess.bind(2, self._w)
@@ -364,29 +384,45 @@ class _NativeStep:
 _TAIL = [_DP, _DP, ctypes.c_double, _DP, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, _DP]
 
 
+def _block_spans(blocks, m: int) -> tuple[np.ndarray, int]:
+    """corrector.c's (span, border) of square diagonal blocks [start, end) that tile [0, border)
+    in order; no blocks: border = m."""
+    span = np.tile(np.array([0, m], dtype=np.intc), m)
+    border = 0
+    for start, end in blocks:
+        if start != border or not start < end <= m:
+            raise ValueError(f"blocks must tile [0, border) in order, got {list(blocks)}")
+        span[2 * start : 2 * end] = (start, end) * (end - start)
+        border = end
+    return span, (border if blocks else m)
+
+
 class NativeCorrector(_NativeStep):
-    """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated Jacobian (its input
-    and output buffers) for one selection of unknowns: ``cols`` (indices in z of u), lam in z
+    """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated sparse Jacobian (its
+    input and output buffers, its nonzero pattern) for one selection of unknowns: ``cols`` (indices in z of u), lam in z
     (``lam_in_p`` False) or in p at ``lam_idx``. :meth:`correct` runs Newton from x in place and
     leaves the tangent at the converged point in :attr:`tangent`. The caller writes the fixed
     values into the gear's input buffers first (``gear.inputs``); this writes only u and lam.
     ``order``: the block order (positions of the unknowns, lam last, and of the rows, the
-    arclength row last, in the factored matrix); identity when not given."""
+    arclength row last, in the factored matrix, and the square stay blocks, see
+    GearProblem.block_order); identity without blocks when not given."""
 
     def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int, order=None):
         n = len(cols)
-        argtypes = ([_VP, _VP, _VP, _I64P, _DP, _DP, _DP, ctypes.c_int, ctypes.c_int, _I64P, ctypes.c_int,
-                     ctypes.c_longlong, _IP, _IP] + _TAIL + [_DP, _IP, _IP, _DP, _DP, _DP, _DP])  # fmt: skip
+        argtypes = ([_VP, _VP, _VP, _I64P, _DP, _DP, _DP, _I64P, _I64P, _I64P, _I64P, ctypes.c_int, _I64P,
+                     ctypes.c_int, ctypes.c_longlong, _IP, _IP, _IP, ctypes.c_int] + _TAIL + [_DP, _IP, _IP, _DP, _DP, _DP, _DP])  # fmt: skip
         super().__init__(gear, cols, "mlg_correct", argtypes, n + 1, gear.layout.n_equations)
-        pc, pr = order if order is not None else (np.arange(n + 1), np.arange(n + 1))
+        pc, pr, blocks = order if order is not None else (np.arange(n + 1), np.arange(n + 1), ())
         self._pc, self._pr = (np.ascontiguousarray(a, dtype=np.intc) for a in (pc, pr))
         if sorted(self._pc) != list(range(n + 1)) or sorted(self._pr) != list(range(n + 1)):
             raise ValueError("order must be two permutations of 0..n")
+        self._span, self._border = _block_spans(blocks, n + 1)
         self._nz, self._piv = np.zeros(n + 1, dtype=np.intc), np.zeros(n + 1, dtype=np.intc)
         self.mat, self._vec, self._start, self._info = np.zeros((n + 1) ** 2), np.zeros(n + 1), np.zeros(n + 1), np.zeros(2)
-        self._fixed = (*self._generated(gear._jac), _ptr(gear._z), _ptr(gear._p), gear.layout.n_equations, n,
+        patterns = [_ptr(a, _I64P) for pattern in gear.jacs_pattern for a in pattern]
+        self._fixed = (*self._generated(gear._jacs), _ptr(gear._z), _ptr(gear._p), *patterns, n,
                        _ptr(self._cols, _I64P), int(bool(lam_in_p)), int(lam_idx), _ptr(self._pc, _IP),
-                       _ptr(self._pr, _IP))  # fmt: skip
+                       _ptr(self._pr, _IP), _ptr(self._span, _IP), self._border)  # fmt: skip
         self._bufs = (_ptr(self.mat), _ptr(self._piv, _IP), _ptr(self._nz, _IP), _ptr(self._vec), _ptr(self._start),
                       _ptr(self.tangent), _ptr(self._info))  # fmt: skip
 
