@@ -50,7 +50,8 @@ def start_point_unlock_force(params: GearParams, theta_start=DEFAULT_START) -> f
     return float(st.z[0, 31])
 
 
-WORK_PANELS, WORK_ORDER = 64, 16  # the composite Gauss-Legendre rule of the work (and of its derivatives)
+WORK_PANELS, WORK_ORDER = 16, 16  # the composite Gauss-Legendre rule of the work (and of its derivatives):
+# 256 nodes per smooth piece, converged to rounding (tests/analysis/test_metrics.py)
 
 
 def work(params: GearParams, theta_start, theta_end, unlock_force=None, panels=WORK_PANELS,
@@ -58,27 +59,44 @@ def work(params: GearParams, theta_start, theta_end, unlock_force=None, panels=W
     """Actuator work [J] from theta_start to theta_end: integral of F dL = integral of M_req dTheta.
 
     Positive when the actuator does work on the gear (retraction from a larger angle).
-    Panels are graded towards the start angle, where the dead point makes the curve steep.
     """
-    nodes, half, w = work_rule(float(theta_start), float(theta_end), panels, order)
-    m = required_moment(params, nodes.ravel(), unlock_force).reshape(nodes.shape)
+    nodes, weights = work_rule(params, theta_start, theta_end, panels, order)
     # dL = lever dTheta and L decreases as Theta1 falls: W = -int_{start}^{end} M dTheta
-    return float(-np.sum(half * w * m))
+    return float(-np.dot(weights, required_moment(params, nodes, unlock_force)))
+
+
+def work_rule(params: GearParams, theta_start, theta_end, panels=WORK_PANELS, order=WORK_ORDER):
+    """The quadrature of :func:`work` (and of its derivatives): flat nodes [rad] and weights such
+    that int_start^end f dTheta = sum(weights * f(nodes)). Composite Gauss-Legendre on each piece
+    where the required moment is smooth: the drag moment's V_n |V_n| has a jump in its second
+    derivative where V_n = U sin(alpha - Theta1) changes sign, so the range is split there."""
+    a, b = float(theta_start), float(theta_end)
+    lo, hi = sorted((a, b))
+    kinks = []
+    if params.flow_speed > 0:
+        k = math.ceil((lo - params.flow_angle) / math.pi)
+        while params.flow_angle + k * math.pi < hi:
+            if params.flow_angle + k * math.pi > lo:
+                kinks.append(params.flow_angle + k * math.pi)
+            k += 1
+    edges = [a, *sorted(kinks, reverse=a > b), b]
+    pieces = [_graded_rule(s, e, panels, order) for s, e in zip(edges[:-1], edges[1:])]
+    return np.concatenate([p[0] for p in pieces]), np.concatenate([p[1] for p in pieces])
 
 
 @lru_cache(maxsize=64)
-def work_rule(theta_start, theta_end, panels, order):
-    """The composite Gauss-Legendre rule of :func:`work`: nodes (panels, order), half widths, weights."""
+def _graded_rule(theta_start, theta_end, panels, order):
+    """Composite Gauss-Legendre from theta_start to theta_end (signed weights), panels graded
+    towards the start, where the dead point makes the curve steep: flat nodes and weights."""
     x, w = np.polynomial.legendre.leggauss(order)
     s = np.linspace(0.0, 1.0, panels + 1) ** 2  # dense near s = 0 (the start)
     edges = theta_start + (theta_end - theta_start) * s
     a, b = edges[:-1, None], edges[1:, None]
-    nodes = 0.5 * (a + b) + 0.5 * (b - a) * x
-    for arr in (nodes, w):
+    nodes = (0.5 * (a + b) + 0.5 * (b - a) * x).ravel()
+    weights = (0.5 * (b - a) * w).ravel()
+    for arr in (nodes, weights):
         arr.flags.writeable = False
-    half = 0.5 * (b - a)
-    half.flags.writeable = False
-    return nodes, half, w
+    return nodes, weights
 
 
 @dataclass(frozen=True)

@@ -138,20 +138,18 @@ def branch_stream(
     if not start.converged:
         raise ParameterError("from", f"no equilibrium at the start angle: {start.message}")
     pr = GearProblem(p_run)
-    # Travel towards decreasing Theta1: pick the F_act direction from the closed form.
-    dth = -1e-6
-    f1 = statics(np.array([theta_start + dth]), p_run, fu).z[0, IDX["F_act"]]
-    direction = 1 if f1 > start.actuator_force else -1
     opts = _branch_options(pr, theta_start, theta_end, ds_max, max_steps)
     act = p_run.actuator
     iu = pr.index("theta1")
+    towards_retracted = np.zeros(pr.n + 1)  # orients the first tangent: Theta1 decreasing
+    towards_retracted[iu] = -1.0
 
     def length(u, lam):
         return float(actuator_length(u[iu], act.a, act.b, act.psi_d))
 
     yield BranchRun(pr, fu)
     yield from continuation(
-        pr, pr.state_of(start.z), start.actuator_force, opts, direction=direction,
+        pr, pr.state_of(start.z), start.actuator_force, opts, tangent=towards_retracted,
         monitors={"actuator_length": length, "theta1": lambda u, lam: float(u[iu])}, should_stop=should_stop,
     )  # fmt: skip
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mlg_solver.analysis.metrics import WORK_ORDER, WORK_PANELS, PeakKind, work_rule
+from mlg_solver.analysis.metrics import PeakKind, work_rule
 from mlg_solver.gears.kinematics import actuator_length, actuator_lever
 from mlg_solver.gears.layout import THETA, layout_for
 from mlg_solver.gears.model import GearModel
@@ -108,15 +108,13 @@ def work_partials(params: GearParams, theta_start, theta_end, unlock_force, name
     others = [j for j, n in enumerate(names) if n not in ACTUATOR_NAMES]
     if not others:
         return out
-    nodes, half, w = work_rule(float(theta_start), float(theta_end), WORK_PANELS, WORK_ORDER)
-    t = nodes.ravel()
+    t, weights = work_rule(params, theta_start, theta_end)
     p_run = params.replace(unlock_force=unlock_force)
     z = statics(t, p_run, unlock_force).z
     act = params.actuator
     lever = actuator_lever(t, act.a, act.b, act.psi_d)
     dF = force_partials(p_run, z, [names[j] for j in others])
-    dm = (lever[:, None] * dF).reshape(nodes.shape + (len(others),))
-    out[others] = -np.sum((half * w)[..., None] * dm, axis=(0, 1))
+    out[others] = -(weights @ (lever[:, None] * dF))
     return out
 
 
