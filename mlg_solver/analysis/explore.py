@@ -278,6 +278,11 @@ def branch_groups(names, designs: Iterable[Design], cases, skip=frozenset()) -> 
     ]
 
 
+# Branches per task: about 0.4 s of work at 12 ms a branch, so that the client's and the
+# scheduler's cost per task (about 10 ms here) stays near 2 % and the last task is short.
+DEFAULT_CHUNK = 32
+
+
 def chunks(groups: list, size: int) -> list:
     """Consecutive groups, ``size`` per chunk (one task each)."""
     if size < 1:
@@ -351,18 +356,40 @@ def serial_results(base, names, work: list, opts: RunOptions) -> Iterator[list]:
         yield run_chunk(base, names, ch, opts)
 
 
+# Dask's periodic bookkeeping on the local cluster, made rare: its statistical profiler samples
+# every worker thread each 10 ms, the event-loop health tick runs every 20 ms and the memory and
+# system monitors every 0.1 and 0.5 s. For tasks of pure computation nobody looks at (no
+# dashboard) they only take CPU from the designs: on 2 cores the cluster spent 1.26x the serial
+# run's CPU with Dask's defaults and 0.92-1.05x with these (bench/bench_explore.py).
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
+
+def local_cluster(workers: int = 2):
+    """A Dask LocalCluster of ``workers`` single-threaded processes on 127.0.0.1, no dashboard,
+    with :data:`LOCAL_CLUSTER_CONFIG` (its nanny hands the configuration to each worker)."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address=None)  # fmt: skip
+
+
 def dask_results(base, names, work: list, opts: RunOptions, scheduler: str | None = None, workers: int = 2,
                  security=None) -> Iterator[list]:  # fmt: skip
     """Chunks as tasks on a Dask cluster: ``scheduler`` (``tcp://HOST:PORT``, or ``tls://...``
     with ``security``, a distributed.security.Security; None: Dask's configuration) or, without
-    it, a LocalCluster of ``workers`` single-threaded processes on 127.0.0.1 (no dashboard),
-    closed afterwards."""
-    from distributed import Client, LocalCluster, as_completed
+    it, a :func:`local_cluster` of ``workers`` processes, closed afterwards."""
+    from distributed import Client, as_completed
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None)  # fmt: skip
+        cluster = local_cluster(workers)
         client = Client(cluster)
     else:
         client = Client(scheduler, security=security)
@@ -463,7 +490,7 @@ class ExploreSummary:
 
 
 def explore(base: GearParams, space: DesignSpace, cases, out: str, results: Callable | None = None,
-            opts: RunOptions = RunOptions(), chunk: int = 8, on_rows: Callable | None = None,
+            opts: RunOptions = RunOptions(), chunk: int = DEFAULT_CHUNK, on_rows: Callable | None = None,
             flush_every_s: float = 2.0) -> ExploreSummary:  # fmt: skip
     """Compute every (design, case) row missing from ``out`` and write the whole table there.
 
@@ -526,5 +553,5 @@ __all__ = [
     "ACTUATOR_NAMES", "COORDINATES", "DesignStatus", "VaryRange", "parse_vary", "Design",
     "DesignSpace", "design_params", "parse_case", "ExploreRow", "METRIC_COLUMNS",
     "COLUMN_UNITS", "columns", "BranchGroup", "RunOptions", "branch_groups", "chunks", "run_group", "run_chunk",
-    "serial_results", "dask_results", "read_table", "write_table", "ExploreSummary", "explore",
+    "DEFAULT_CHUNK", "serial_results", "LOCAL_CLUSTER_CONFIG", "local_cluster", "dask_results", "read_table", "write_table", "ExploreSummary", "explore",
 ]  # fmt: skip

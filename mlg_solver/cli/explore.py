@@ -42,7 +42,7 @@ def _runner(args):
 
 
 def cmd_explore(args) -> int:
-    from mlg_solver.analysis.explore import DesignSpace, RunOptions, explore, parse_case, parse_vary
+    from mlg_solver.analysis.explore import DEFAULT_CHUNK, DesignSpace, RunOptions, explore, parse_case, parse_vary
     from mlg_solver.gears.gearfile import read_gear_file
     from mlg_solver.gears.params import ParameterError
 
@@ -57,7 +57,8 @@ def cmd_explore(args) -> int:
         runner = _runner(args)
         bar = _progress(args)
         try:
-            summary = explore(base, space, cases, args.out, runner, opts, chunk=args.chunk,
+            chunk = DEFAULT_CHUNK if args.chunk is None else args.chunk
+            summary = explore(base, space, cases, args.out, runner, opts, chunk=chunk,
                               on_rows=None if bar is None else functools.partial(_advance, bar))  # fmt: skip
         finally:
             if bar is not None:
@@ -118,7 +119,7 @@ def register(sub):
     ep.add_argument("--tls-ca-file", metavar="PEM", help="CA certificate(s) for a tls:// scheduler")
     ep.add_argument("--tls-cert", metavar="PEM", help="this client's certificate (tls://)")
     ep.add_argument("--tls-key", metavar="PEM", help="this client's private key (tls://)")
-    ep.add_argument("--chunk", type=int, default=8, help="branches per task (default 8)")
+    ep.add_argument("--chunk", type=int, default=None, help="branches per task (default 32, about 0.4 s of work)")
     ep.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
     ep.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
     ep.add_argument("--quiet", action="store_true", help="no progress bar")

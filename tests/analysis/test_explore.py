@@ -8,7 +8,7 @@ import pytest
 
 from mlg_solver.analysis.explore import (
     COLUMN_UNITS, DesignSpace, DesignStatus, RunOptions, branch_groups, columns,
-    dask_results, design_params, explore, parse_case, parse_vary, read_table, run_group, write_table,
+    dask_results, design_params, local_cluster, explore, parse_case, parse_vary, read_table, run_group, write_table,
 )  # fmt: skip
 from mlg_solver.analysis.cases import DEFAULT_CASE, run_case
 from mlg_solver.analysis.metrics import DEFAULT_START
@@ -176,6 +176,22 @@ def test_localcluster_gives_the_serial_rows(tmp_path, serial_table):
     assert len(rows) == len(full)
     for a, b in zip(rows, full):
         same(a, b)
+
+
+def test_the_local_cluster_runs_with_the_quiet_configuration():
+    """LOCAL_CLUSTER_CONFIG takes effect in the worker processes (handed over by the nanny) and the
+    scheduler: no profiler callback, the event-loop tick every second."""
+    import dask
+    from distributed import Client
+
+    def state(dask_scheduler=None, dask_worker=None):
+        server = dask_scheduler or dask_worker
+        return "profile" in server.periodic_callbacks, server.periodic_callbacks["tick"].callback_time
+
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        assert list(client.run(state).values()) == [(False, 1000.0)] * 2
+        assert client.run_on_scheduler(state) == (False, 1000.0)
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # this process's own is untouched
 
 
 def test_bad_input_names_the_field(tmp_path):
