@@ -253,10 +253,14 @@ class GearProblem:
         cg = self.model.compiled
         if s_mu is not None or self.path is not None or cg.backend != "c" or self.n != self.layout.n_equations:
             return None
-        try:
-            native = NativeCorrector(cg, self.cols, s_lam[0] == 1, s_lam[1], self.block_order())
-        except (FileNotFoundError, OSError, subprocess.CalledProcessError):
-            return None
+        key = ("branch", tuple(self.cols), s_lam)  # the corrector depends only on the selection
+        native = cg.correctors.get(key)
+        if native is None:
+            try:
+                native = cg.correctors[key] = NativeCorrector(cg, self.cols, s_lam[0] == 1, s_lam[1],
+                                                              self.block_order())  # fmt: skip
+            except (FileNotFoundError, OSError, subprocess.CalledProcessError):
+                return None
         return _FixedInputs(self, native)
 
     def block_order(self):
@@ -330,8 +334,10 @@ class GearProblem:
 
 
 class _FixedInputs:
-    """A NativeCorrector that writes the problem's fixed values (z0, the parameter vector) into
-    the generated code's input buffers before each call (the corrector writes only u and lam)."""
+    """A native corrector that writes the problem's fixed values (z0, the parameter vector, zero
+    directions) into the generated code's input buffers before a call, unless the buffers' owner
+    is still this object: the correctors write only the free entries (u, lam, mu and v at the
+    unknowns), so the fixed ones stay from one call to the next."""
 
     def __init__(self, problem: GearProblem, native):
         self._problem = problem
@@ -340,12 +346,15 @@ class _FixedInputs:
 
     def correct(self, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight):
         cg = self._native.gear
-        zb, pb, wb = cg.inputs
-        zb[:] = self._problem.z0
-        pb[:] = self._problem.vec
-        wb.fill(0.0)
-        cg._wp.fill(0.0)
-        return self._native.correct(x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight)
+        if cg.owner is not self:
+            zb, pb, wb = cg.inputs
+            zb[:] = self._problem.z0
+            pb[:] = self._problem.vec
+            wb.fill(0.0)
+            cg._wp.fill(0.0)
+        out = self._native.correct(x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight)
+        cg.owner = self
+        return out
 
     @property
     def normal_form(self):

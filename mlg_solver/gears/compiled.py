@@ -193,6 +193,7 @@ class CompiledGear:
         self._wp = np.zeros(npar)
         # who wrote the input buffers last (a caller's token via `inputs`; None: this class)
         self.owner = None
+        self.correctors = {}  # native correctors bound to these buffers, by their users' selection
         if backend == "c":
             lib = ctypes.CDLL(str(build(n_stays)))
             self._res = _CFunction(lib, "mlg_res", 2, [(ne,)])
@@ -339,25 +340,26 @@ def _ptr(a: np.ndarray, kind=_DP):
 class _NativeStep:
     """What corrector.c's two entry points share: one CompiledGear's buffers, a square system of
     ``len(cols)`` unknowns, a continuation state x of ``size`` and a residual of ``n_rows`` rows,
-    the per-call arrays copied into fixed buffers (a pointer conversion costs more than a copy),
-    and the call ``fn(*fixed, x, row, rhs, rinv, tol, ctol, max_iter, max_dist, weight, *bufs)``.
-    Subclasses set ``_fixed`` and ``_bufs`` (after the common ones: x, row, rinv, weight)."""
+    the per-call arrays copied into fixed buffers (a pointer conversion costs more than a copy).
+    Subclasses bind the C function and define ``_invoke(rhs, tol, ctol, max_iter, max_dist)``."""
 
-    def __init__(self, gear: "CompiledGear", cols, name: str, argtypes: list, size: int, n_rows: int):
+    def __init__(self, gear: "CompiledGear", cols, size: int, n_rows: int):
         if gear.backend != "c":
             raise ValueError("the native corrector needs the compiled backend")
         self.gear = gear
         self.n = n = len(cols)
         if n != gear.layout.n_equations:
             raise ValueError(f"the corrector needs a square system: {n} unknowns, {gear.layout.n_equations} equations")
-        self._fn = fn = getattr(corrector_library(), name)
-        fn.restype = ctypes.c_int
-        fn.argtypes = argtypes
         self._cols = np.ascontiguousarray(cols, dtype=np.int64)
         self._x, self._row, self._weight, self.tangent = (np.zeros(size) for _ in range(4))
         self._rinv = np.zeros(n_rows)
-        self._xp, self._rowp, self._rinvp, self._weightp = (_ptr(a) for a in (self._x, self._row, self._rinv,
-                                                                               self._weight))  # fmt: skip
+
+    @staticmethod
+    def _bind(name: str, argtypes: list):
+        fn = getattr(corrector_library(), name)
+        fn.restype = ctypes.c_int
+        fn.argtypes = argtypes
+        return fn
 
     @staticmethod
     def _generated(f: "_CFunction") -> list:
@@ -374,14 +376,10 @@ class _NativeStep:
         self._rinv[:] = rinv
         self._weight[:] = weight
         self.gear.owner = None  # the input buffers now hold this corrector's last iterate
-        status = self._fn(*self._fixed, self._xp, self._rowp, rhs, self._rinvp, tol, ctol, max_iter, max_dist,
-                          self._weightp, *self._bufs)  # fmt: skip
+        status = self._invoke(rhs, tol, ctol, max_iter, max_dist)
         if status == 0:
             x[:] = self._x
         return status, int(self._info[0]), float(self._info[1])
-
-
-_TAIL = [_DP, _DP, ctypes.c_double, _DP, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, _DP]
 
 
 def _block_spans(blocks, m: int) -> tuple[np.ndarray, int]:
@@ -397,21 +395,30 @@ def _block_spans(blocks, m: int) -> tuple[np.ndarray, int]:
     return span, (border if blocks else m)
 
 
+class _CorrectorSetup(ctypes.Structure):
+    """corrector.c's ``mlg_corrector``, field for field."""
+
+    _fields_ = [("fn", _VP), ("arg", _VP), ("res", _VP), ("iw", _I64P), ("w", _DP), ("z", _DP), ("p", _DP),
+                ("zcol", _I64P), ("zrow", _I64P), ("pcol", _I64P), ("prow", _I64P), ("cols", _I64P),
+                ("lam_idx", ctypes.c_longlong), ("n", ctypes.c_int), ("lam_in_p", ctypes.c_int),
+                ("pc", _IP), ("pr", _IP), ("span", _IP), ("border", ctypes.c_int),
+                ("x", _DP), ("row", _DP), ("rinv", _DP), ("weight", _DP), ("mat", _DP), ("piv", _IP), ("nz", _IP),
+                ("vec", _DP), ("start", _DP), ("tangent", _DP), ("info", _DP)]  # fmt: skip
+
+
 class NativeCorrector(_NativeStep):
     """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated sparse Jacobian (its
-    input and output buffers, its nonzero pattern) for one selection of unknowns: ``cols`` (indices in z of u), lam in z
-    (``lam_in_p`` False) or in p at ``lam_idx``. :meth:`correct` runs Newton from x in place and
-    leaves the tangent at the converged point in :attr:`tangent`. The caller writes the fixed
-    values into the gear's input buffers first (``gear.inputs``); this writes only u and lam.
-    ``order``: the block order (positions of the unknowns, lam last, and of the rows, the
-    arclength row last, in the factored matrix, and the square stay blocks, see
-    GearProblem.block_order); identity without blocks when not given."""
+    input and output buffers, its nonzero pattern) for one selection of unknowns: ``cols``
+    (indices in z of u), lam in z (``lam_in_p`` False) or in p at ``lam_idx``. :meth:`correct`
+    runs Newton from x in place and leaves the tangent at the converged point in :attr:`tangent`.
+    The caller writes the fixed values into the gear's input buffers first (``gear.inputs``);
+    this writes only u and lam. ``order``: the block order (positions of the unknowns, lam last,
+    and of the rows, the arclength row last, in the factored matrix, and the square stay blocks,
+    see GearProblem.block_order); identity without blocks when not given."""
 
     def __init__(self, gear: "CompiledGear", cols, lam_in_p: bool, lam_idx: int, order=None):
         n = len(cols)
-        argtypes = ([_VP, _VP, _VP, _I64P, _DP, _DP, _DP, _I64P, _I64P, _I64P, _I64P, ctypes.c_int, _I64P,
-                     ctypes.c_int, ctypes.c_longlong, _IP, _IP, _IP, ctypes.c_int] + _TAIL + [_DP, _IP, _IP, _DP, _DP, _DP, _DP])  # fmt: skip
-        super().__init__(gear, cols, "mlg_correct", argtypes, n + 1, gear.layout.n_equations)
+        super().__init__(gear, cols, n + 1, gear.layout.n_equations)
         pc, pr, blocks = order if order is not None else (np.arange(n + 1), np.arange(n + 1), ())
         self._pc, self._pr = (np.ascontiguousarray(a, dtype=np.intc) for a in (pc, pr))
         if sorted(self._pc) != list(range(n + 1)) or sorted(self._pr) != list(range(n + 1)):
@@ -419,12 +426,25 @@ class NativeCorrector(_NativeStep):
         self._span, self._border = _block_spans(blocks, n + 1)
         self._nz, self._piv = np.zeros(n + 1, dtype=np.intc), np.zeros(n + 1, dtype=np.intc)
         self.mat, self._vec, self._start, self._info = np.zeros((n + 1) ** 2), np.zeros(n + 1), np.zeros(n + 1), np.zeros(2)
-        patterns = [_ptr(a, _I64P) for pattern in gear.jacs_pattern for a in pattern]
-        self._fixed = (*self._generated(gear._jacs), _ptr(gear._z), _ptr(gear._p), *patterns, n,
-                       _ptr(self._cols, _I64P), int(bool(lam_in_p)), int(lam_idx), _ptr(self._pc, _IP),
-                       _ptr(self._pr, _IP), _ptr(self._span, _IP), self._border)  # fmt: skip
-        self._bufs = (_ptr(self.mat), _ptr(self._piv, _IP), _ptr(self._nz, _IP), _ptr(self._vec), _ptr(self._start),
-                      _ptr(self.tangent), _ptr(self._info))  # fmt: skip
+        (zcol, zrow), (pcol, prow) = gear.jacs_pattern
+        fn, arg, res, iw, w = self._generated(gear._jacs)
+        self._setup = _CorrectorSetup(
+            fn, arg, res, iw, w, _ptr(gear._z), _ptr(gear._p), *(_ptr(a, _I64P) for a in (zcol, zrow, pcol, prow)),
+            _ptr(self._cols, _I64P), int(lam_idx), n, int(bool(lam_in_p)), _ptr(self._pc, _IP), _ptr(self._pr, _IP),
+            _ptr(self._span, _IP), self._border, *(_ptr(a) for a in (self._x, self._row, self._rinv, self._weight,
+                                                                      self.mat)),
+            _ptr(self._piv, _IP), _ptr(self._nz, _IP), *(_ptr(a) for a in (self._vec, self._start, self.tangent,
+                                                                           self._info)),
+        )  # fmt: skip
+        self._setup_ref = ctypes.byref(self._setup)
+        self._fn = self._bind("mlg_correct", [ctypes.POINTER(_CorrectorSetup), ctypes.c_double, ctypes.c_double,
+                                              ctypes.c_double, ctypes.c_int, ctypes.c_double])  # fmt: skip
+
+    def _invoke(self, rhs, tol, ctol, max_iter, max_dist) -> int:
+        return self._fn(self._setup_ref, rhs, tol, ctol, max_iter, max_dist)
+
+
+_TAIL = [_DP, _DP, ctypes.c_double, _DP, ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, _DP]
 
 
 class NativeFoldCorrector(_NativeStep):
@@ -438,10 +458,12 @@ class NativeFoldCorrector(_NativeStep):
     def __init__(self, gear: "CompiledGear", cols, lam_slot: tuple, mu_slot: tuple, nw):
         n = len(cols)
         m = n + 1
-        argtypes = ([_VP, _VP, _VP, _I64P, _DP] * 2 + [_DP, _DP, _DP, ctypes.c_int, _I64P, ctypes.c_int,
-                    ctypes.c_longlong, ctypes.c_int, ctypes.c_longlong, _DP] + _TAIL
-                    + [_DP, _IP, _DP, _DP, _DP, _DP, _DP, _DP])  # fmt: skip
-        super().__init__(gear, cols, "mlg_fold_correct", argtypes, 2 * n + 2, 2 * n + 1)
+        super().__init__(gear, cols, 2 * n + 2, 2 * n + 1)
+        self._fn = self._bind("mlg_fold_correct", [_VP, _VP, _VP, _I64P, _DP] * 2 + [
+            _DP, _DP, _DP, ctypes.c_int, _I64P, ctypes.c_int, ctypes.c_longlong, ctypes.c_int, ctypes.c_longlong,
+            _DP] + _TAIL + [_DP, _IP, _DP, _DP, _DP, _DP, _DP, _DP])  # fmt: skip
+        self._xp, self._rowp, self._rinvp, self._weightp = (_ptr(a) for a in (self._x, self._row, self._rinv,
+                                                                               self._weight))  # fmt: skip
         self._nw = np.ascontiguousarray(nw, dtype=float)
         self._a, self._piv = np.zeros(m * m), np.zeros(m, dtype=np.intc)
         self._f, self._g, self._zc = np.zeros(3 * m), np.zeros(3 * n + 2), np.zeros(3 * m)
@@ -451,6 +473,10 @@ class NativeFoldCorrector(_NativeStep):
                        int(mu_slot[0] == 1), int(mu_slot[1]), _ptr(self._nw))  # fmt: skip
         self._bufs = (_ptr(self._a), _ptr(self._piv, _IP), _ptr(self._f), _ptr(self._g), _ptr(self._zc),
                       _ptr(self._start), _ptr(self.tangent), _ptr(self._info))  # fmt: skip
+
+    def _invoke(self, rhs, tol, ctol, max_iter, max_dist) -> int:
+        return self._fn(*self._fixed, self._xp, self._rowp, rhs, self._rinvp, tol, ctol, max_iter, max_dist,
+                        self._weightp, *self._bufs)  # fmt: skip
 
     @property
     def normal_form(self) -> float:

@@ -132,17 +132,45 @@ static void assemble(int n, const double *jz, const double *jp, const casadi_int
     }
 }
 
-/* info[0] = Newton iterations, info[1] = scaled residual norm at the last evaluation.
- * Returns CONVERGED (x corrected, tangent written) or the reason it stopped. pc / pr: the block
- * order of the unknowns and rows (see assemble), span / border its blocks (see
- * lu_factor_blocks); work: 2 m doubles + m ints. */
-int mlg_correct(generated_fn fn, const double **arg, double **res, casadi_int *iw, double *w,
-                double *z, double *p, const casadi_int *zcol, const casadi_int *zrow, const casadi_int *pcol,
-                const casadi_int *prow, int n, const casadi_int *cols, int lam_in_p,
-                casadi_int lam_idx, const int *pc, const int *pr, const int *span, int border, double *x, const double *row, double rhs,
-                const double *rinv, double tol, double ctol, int max_iter, double max_dist,
-                const double *weight, double *mat, int *piv, int *nz, double *vec, double *start,
-                double *tangent, double *info) {
+/* What mlg_correct needs besides the numbers of a call: the generated function (pointer, argument,
+ * result and work arrays), its inputs z and p, the nonzero patterns of dR/dz and dR/dp, the
+ * unknowns (cols, lam), the block order and its blocks (pc / pr: see assemble; span / border: see
+ * lu_factor_blocks) and the buffers: x (in: the predictor; out: the corrected point), row, rinv,
+ * weight (the caller's), mat, piv, nz, vec, start (work: m^2 + 2 m doubles, 2 m ints), tangent,
+ * info. Set up once (mlg_solver.gears.compiled.NativeCorrector), so that a call passes five
+ * numbers instead of thirty-five arguments. */
+typedef struct {
+    generated_fn fn;
+    const double **arg;
+    double **res;
+    casadi_int *iw;
+    double *w, *z, *p;
+    const casadi_int *zcol, *zrow, *pcol, *prow, *cols;
+    casadi_int lam_idx;
+    int n, lam_in_p;
+    const int *pc, *pr, *span;
+    int border;
+    double *x;
+    const double *row, *rinv, *weight;
+    double *mat;
+    int *piv, *nz;
+    double *vec, *start, *tangent, *info;
+} mlg_corrector;
+
+/* Newton from c->x on [R = 0; row . x = rhs], then the tangent. info[0] = Newton iterations,
+ * info[1] = scaled residual norm at the last evaluation. Returns CONVERGED (x corrected, tangent
+ * written) or the reason it stopped. */
+int mlg_correct(const mlg_corrector *c, double rhs, double tol, double ctol, int max_iter, double max_dist) {
+    generated_fn fn = c->fn;
+    const double **arg = c->arg;
+    double **res = c->res, *w = c->w, *z = c->z, *p = c->p, *x = c->x, *mat = c->mat, *vec = c->vec;
+    double *start = c->start, *tangent = c->tangent, *info = c->info;
+    casadi_int *iw = c->iw;
+    const casadi_int *zcol = c->zcol, *zrow = c->zrow, *pcol = c->pcol, *prow = c->prow, *cols = c->cols;
+    casadi_int lam_idx = c->lam_idx;
+    int n = c->n, lam_in_p = c->lam_in_p, border = c->border, *piv = c->piv, *nz = c->nz;
+    const int *pc = c->pc, *pr = c->pr, *span = c->span;
+    const double *row = c->row, *rinv = c->rinv, *weight = c->weight;
     int m = n + 1;
     memcpy(start, x, (size_t)m * sizeof(double));
     info[0] = 0.0;
