@@ -64,3 +64,31 @@ def test_fold_curve_same_with_dense_solves(monkeypatch):
     assert np.allclose(fast.u, dense.u, rtol=1e-8, atol=1e-12)
     assert np.allclose(fast.lam, dense.lam, rtol=1e-10)
     assert np.array_equal(fast.newton_iterations, dense.newton_iterations)
+
+
+def test_fold_location_step_matches_dense_at_a_fold_of_the_gear_and_away_from_it():
+    """locate_fold's Newton step by block elimination (_fold_step) equals the dense (2n + 1)
+    solve, at the located maximum (J singular there) and half a degree away from it; with 2 stays too."""
+    from mlg_solver.gears.gearfile import load_gear
+    from mlg_solver.numerics.continuation.test_functions import _fold_jacobian, _fold_step, _OneParam, _solve
+
+    for params in (GearParams(), load_gear("gears/dual_sidestay.toml")):
+        pr = GearProblem(params)
+        fold = [f for f in compute_branch(params).folds if f.kind == "maximum"][0]
+        u0 = pr.state_of(fold.z)
+        s = np.array(pr.u_scale())
+        fns = _OneParam(pr, pr.n)
+        rng = np.random.default_rng(3)
+        for shift in (0.0, math.radians(0.5)):
+            u = u0.copy()
+            u[pr.index("theta1")] += shift
+            jac, rl = fns.first(u, fold.actuator_force)
+            v = np.asarray(fold.null_vector, dtype=float)
+            c = v / s**2
+            b, c_lam, _d2, _h = fns.second(u, fold.actuator_force, v, s)
+            g = rng.normal(size=2 * pr.n + 1)
+            dense, info = _solve(_fold_jacobian(jac, rl, b, c_lam, c), -g)
+            assert info == 0
+            block = _fold_step(jac, rl, b, c_lam, c, g)
+            scale = np.concatenate([s, s, [pr.lam_scale()]])
+            assert np.max(np.abs((block - dense) / scale)) <= 1e-8 * np.max(np.abs(dense / scale))

@@ -205,10 +205,24 @@ class _Engine:
         return z / norm
 
     def start_tangent(self, c: _Corrected, direction: int, tangent) -> np.ndarray:
-        """Null vector of [J R_lam] (scaled SVD), oriented by `tangent` or by sign(dlam)."""
+        """Null vector of [J R_lam], oriented by `tangent` or by sign(dlam): the solution of the
+        matrix bordered with that reference (one LU), or where that fails the scaled SVD's."""
         n = self.n
         if c.jac is None:
             c.jac, c.rl = self._fns.first(c.x[:n], float(c.x[n]))
+        if tangent is not None:
+            ref = tangent * self.weight
+        else:
+            ref = np.zeros(n + 1)
+            ref[n] = float(direction)
+        vec = self._rhs
+        vec[:] = 0.0
+        vec[n] = 1.0
+        z = self.bordered(c.x, c.jac, c.rl, ref, vec)
+        if z is not None and np.all(np.isfinite(z)):
+            norm = math.sqrt(float(z @ (self.weight * z)))
+            if norm > 0.0 and math.isfinite(norm):
+                return z / norm  # ref . z = 1 > 0: oriented
         m = np.empty((n, n + 1))
         m[:, :n] = c.jac * self.scale[:n]
         m[:, n] = c.rl * self.scale[n]

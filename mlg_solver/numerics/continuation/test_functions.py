@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
+from scipy.linalg.lapack import dgetrf as _getrf
+from scipy.linalg.lapack import dgetrs as _getrs
 
 from .options import _scaled_vector
 from .problems import ContinuationProblem
@@ -105,6 +107,43 @@ def _fold_jacobian(jac, rl, b, c_lam, c) -> np.ndarray:
     return m
 
 
+def _fold_step(jac, rl, b, c_lam, c, g) -> np.ndarray | None:
+    """The Newton step dx = -[[J, 0, R_lam], [(Jv)_u, J, (Jv)_lam], [0, c^T, 0]]^-1 g of the
+    fold system by block elimination with the (n + 1) LU of A = [[J, R_lam], [c^T, 0]]
+    (nonsingular at a regular fold, where J is not): (du, dlam) = p0 + s p1 with s = c . du, then
+    (dv, beta) = q0 + s q1 with beta, the R_lam multiplier of the second block row, zero. Four
+    solves of n + 1 instead of the (2n + 1) LU; None where A is singular or beta does not depend
+    on s (a degenerate fold: the caller solves the full matrix)."""
+    n = jac.shape[0]
+    a = np.empty((n + 1, n + 1), order="F")
+    a[:n, :n] = jac
+    a[:n, n] = rl
+    a[n, :n] = c
+    a[n, n] = 0.0
+    lu, piv, info = _getrf(a, overwrite_a=True)
+    if info != 0:
+        return None
+    f = np.zeros((n + 1, 2), order="F")
+    f[:n, 0] = -g[:n]
+    f[n, 1] = 1.0
+    p, info = _getrs(lu, piv, f)
+    if info != 0:
+        return None
+    h = np.zeros((n + 1, 2), order="F")
+    h[:n] = -(b @ p[:n] + np.outer(c_lam, p[n]))
+    h[:n, 0] -= g[n:2 * n]
+    h[n, 0] = -g[2 * n]
+    q, info = _getrs(lu, piv, h)
+    if info != 0 or not abs(q[n, 1]) > 1e-12 * (abs(q[n, 0]) + np.max(np.abs(q[:n, 1]))):
+        return None
+    s = -q[n, 0] / q[n, 1]
+    dx = np.empty(2 * n + 1)
+    dx[:n] = p[:n, 0] + s * p[:n, 1]
+    dx[n:2 * n] = q[:n, 0] + s * q[:n, 1]
+    dx[2 * n] = p[n, 0] + s * p[n, 1]
+    return dx
+
+
 def _normal_form(jac, rl, c, d2vv) -> float:
     """a = w . d2R[v, v] with J^T w = 0, w . R_lam = 1 (bordered with c, c . v = 1)."""
     n = jac.shape[0]
@@ -183,7 +222,10 @@ def locate_fold(problem: ContinuationProblem, u: np.ndarray, lam: float,
             r = np.asarray(fns.res(uu, ll), dtype=float).reshape(n)
             b, c_lam, _d2, _h = fns.second(uu, ll, vv, s_u)
             g = np.concatenate([r, jac @ vv, [c @ vv - 1.0]])
-            dx, info = _solve(_fold_jacobian(jac, rl, b, c_lam, c), -g)
+            dx = _fold_step(jac, rl, b, c_lam, c, g)
+            info = 0
+            if dx is None:
+                dx, info = _solve(_fold_jacobian(jac, rl, b, c_lam, c), -g)
             if info != 0:
                 message = "singular extended Jacobian (degenerate fold?)"
                 break
