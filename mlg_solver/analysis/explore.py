@@ -360,12 +360,15 @@ def serial_results(base, names, work: list, opts: RunOptions) -> Iterator[list]:
 # every worker thread each 10 ms, the event-loop health tick runs every 20 ms and the memory and
 # system monitors every 0.1 and 0.5 s. For tasks of pure computation nobody looks at (no
 # dashboard) they only take CPU from the designs: on 2 cores the cluster spent 1.26x the serial
-# run's CPU with Dask's defaults and 0.92-1.05x with these (bench/bench_explore.py).
+# run's CPU with Dask's defaults and 0.92-1.05x with these (bench/bench_explore.py). And the
+# scheduler's HTTP server (on 127.0.0.1 even without a dashboard) answers only /health: no
+# pages of worker information or metrics for other local users.
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
+    "distributed.scheduler.http.routes": ["distributed.http.health"],
 }
 
 

@@ -2,6 +2,8 @@
 
 import math
 import os
+import urllib.error
+import urllib.request
 
 import numpy as np
 import pytest
@@ -180,7 +182,8 @@ def test_localcluster_gives_the_serial_rows(tmp_path, serial_table):
 
 def test_the_local_cluster_runs_with_the_quiet_configuration():
     """LOCAL_CLUSTER_CONFIG takes effect in the worker processes (handed over by the nanny) and the
-    scheduler: no profiler callback, the event-loop tick every second."""
+    scheduler: no profiler callback, the event-loop tick every second, and the scheduler's HTTP
+    server on 127.0.0.1 answers /health only."""
     import dask
     from distributed import Client
 
@@ -191,6 +194,13 @@ def test_the_local_cluster_runs_with_the_quiet_configuration():
     with local_cluster(2) as cluster, Client(cluster) as client:
         assert list(client.run(state).values()) == [(False, 1000.0)] * 2
         assert client.run_on_scheduler(state) == (False, 1000.0)
+        host, port = next(iter(cluster.scheduler.services["dashboard"]._sockets.values())).getsockname()[:2]
+        assert host == "127.0.0.1"
+        base = f"http://127.0.0.1:{port}"
+        assert urllib.request.urlopen(base + "/health", timeout=5).status == 200
+        for page in ("/info/main/workers.html", "/metrics", "/status"):
+            with pytest.raises(urllib.error.HTTPError, match="404"):
+                urllib.request.urlopen(base + page, timeout=5)
     assert dask.config.get("distributed.worker.profile.enabled") is True  # this process's own is untouched
 
 
