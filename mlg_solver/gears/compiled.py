@@ -2,12 +2,14 @@
 
 For a gear with ``n_stays`` sidestay assemblies, CasADi builds the residual R(z, p) as an
 expression graph (z: every variable of :class:`~mlg_solver.gears.layout.GearLayout`, p: every numeric
-parameter) and generates C for three functions:
+parameter) and generates C for these functions:
 
 * ``res(z, p) -> R``
 * ``jac(z, p) -> R, dR/dz, dR/dp`` (dense)
 * ``jacs(z, p) -> R, dR/dz, dR/dp`` (the structural nonzeros only, CasADi's compressed columns: what
-  the compiled corrector assembles its bordered matrix from, a tenth of the dense entries)
+  the compiled corrector assembles its bordered matrix from, a tenth of the dense entries), and
+  ``jacz(z, p) -> R, dR/dz`` (the same without dR/dp: 2.7x cheaper for two stays, for the
+  continuation in a variable such as F_act)
 * ``hess(z, p, w, wp) -> d/deps dR/dz (z + eps w, p + eps wp), d/deps dR/dp (...)``: the directional
   second derivatives that fold location, fold curves and cusp tests need.
 
@@ -37,7 +39,6 @@ from mlg_solver.gears.layout import GearLayout, layout_for
 
 _SOURCES = ("equations.py", "layout.py")  # with casadi_functions below: what the generated code depends on
 CFLAGS = ("-O1", "-fPIC")  # -O2 compiles twice as long for a few per cent
-_FUNCTIONS = ("res", "jac", "jacs", "hess")
 
 
 def cache_dir() -> Path:
@@ -75,6 +76,7 @@ def casadi_functions(layout: GearLayout):
         "res": ca.Function("mlg_res", [z, p], [r]),
         "jac": jac,
         "jacs": ca.Function("mlg_jacs", [z, p], [r, ca.jacobian(r, z), ca.jacobian(r, p)]),
+        "jacz": ca.Function("mlg_jacz", [z, p], [r, ca.jacobian(r, z)]),
         "hess": ca.Function("mlg_hess", [z, p, w, wp], [fwd[1], fwd[2]]),
     }
 
@@ -82,7 +84,7 @@ def casadi_functions(layout: GearLayout):
 def build(n_stays: int, directory: Path | None = None) -> Path:
     """Generate and compile the shared library for ``n_stays`` (if not cached); return its path.
 
-    The three functions are compiled as separate units in parallel, then linked; libraries of
+    The functions are compiled as separate units in parallel, then linked; libraries of
     the same topology built from older equations are removed from the cache."""
     directory = Path(directory or cache_dir())
     target = directory / f"mlg_gear{n_stays}_{source_hash(n_stays)}.so"
@@ -200,8 +202,11 @@ class CompiledGear:
             self._jac = _CFunction(lib, "mlg_jac", 2, [(ne,), (ne, nv), (ne, npar)])
             self.jacs_pattern = [_sparsity(lib, "mlg_jacs", k) for k in (1, 2)]  # (colind, row) of dR/dz, dR/dp
             self._jacs = _CFunction(lib, "mlg_jacs", 2, [(ne,)] + [(len(row),) for _, row in self.jacs_pattern])
+            if any((a != b).any() for a, b in zip(_sparsity(lib, "mlg_jacz", 1), self.jacs_pattern[0])):
+                raise RuntimeError("mlg_jacz and mlg_jacs disagree on the nonzeros of dR/dz")
+            self._jacz = _CFunction(lib, "mlg_jacz", 2, [(ne,), (len(self.jacs_pattern[0][1]),)])
             self._hess = _CFunction(lib, "mlg_hess", 4, [(ne, nv), (ne, npar)])
-            for f in (self._res, self._jac, self._jacs, self._hess):
+            for f in (self._res, self._jac, self._jacs, self._jacz, self._hess):
                 f.bind(0, self._z)
                 f.bind(1, self._p)
             self._hess.bind(2, self._w)
@@ -407,8 +412,8 @@ class _CorrectorSetup(ctypes.Structure):
 
 
 class NativeCorrector(_NativeStep):
-    """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated sparse Jacobian (its
-    input and output buffers, its nonzero pattern) for one selection of unknowns: ``cols``
+    """corrector.c's ``mlg_correct`` bound to one CompiledGear's generated sparse Jacobian (jacz,
+    or jacs when lam is a parameter: its input and output buffers, its nonzero pattern) for one selection of unknowns: ``cols``
     (indices in z of u), lam in z (``lam_in_p`` False) or in p at ``lam_idx``. :meth:`correct`
     runs Newton from x in place and leaves the tangent at the converged point in :attr:`tangent`.
     The caller writes the fixed values into the gear's input buffers first (``gear.inputs``);
@@ -427,7 +432,7 @@ class NativeCorrector(_NativeStep):
         self._nz, self._piv = np.zeros(n + 1, dtype=np.intc), np.zeros(n + 1, dtype=np.intc)
         self.mat, self._vec, self._start, self._info = np.zeros((n + 1) ** 2), np.zeros(n + 1), np.zeros(n + 1), np.zeros(2)
         (zcol, zrow), (pcol, prow) = gear.jacs_pattern
-        fn, arg, res, iw, w = self._generated(gear._jacs)
+        fn, arg, res, iw, w = self._generated(gear._jacs if lam_in_p else gear._jacz)  # dR/dp only for lam in p
         self._setup = _CorrectorSetup(
             fn, arg, res, iw, w, _ptr(gear._z), _ptr(gear._p), *(_ptr(a, _I64P) for a in (zcol, zrow, pcol, prow)),
             _ptr(self._cols, _I64P), int(lam_idx), n, int(bool(lam_in_p)), _ptr(self._pc, _IP), _ptr(self._pr, _IP),

@@ -228,3 +228,36 @@ def test_kinematics_closes_every_link():
     # plane vertical when deployed (normal horizontal), normal turned > 90 deg when retracted
     assert abs(n[-1, 2]) < 0.05
     assert np.degrees(np.arccos(np.clip(np.sum(n[0] * n[-1]), -1, 1))) > 90
+
+
+@pytest.mark.parametrize("n_stays", [1, 2])
+def test_sparse_jacobians_equal_the_dense_one(n_stays):
+    """The compiled corrector's generated jacs (R, dR/dz, dR/dp nonzeros) and jacz (R, dR/dz),
+    scattered by their patterns, equal the dense jac at random points; the patterns hold every
+    nonzero of the dense matrices."""
+    from mlg_solver.gears.compiled import compiled_gear
+
+    cg = compiled_gear(n_stays)
+    if cg.backend != "c":
+        pytest.skip("no C compiler")
+    L = layout_for(n_stays)
+    rng = np.random.default_rng(n_stays)
+    (zcol, zrow), (pcol, prow) = cg.jacs_pattern
+
+    def dense(col, row, val, shape):
+        out = np.zeros(shape)
+        for j in range(shape[1]):
+            out[row[col[j]:col[j + 1]], j] = val[col[j]:col[j + 1]]
+        return out
+
+    for _ in range(3):
+        z, p = rng.normal(size=L.n_variables), 1.0 + rng.random(len(L.param_names))
+        r, jz, jp = cg.jacobian(z, p)
+        cg._jacs()
+        rs, jzs, jps = (np.array(o) for o in cg._jacs.outputs)
+        cg._jacz()
+        rz, jzz = (np.array(o) for o in cg._jacz.outputs)
+        assert np.array_equal(rs, r) and np.array_equal(rz, r)
+        assert np.array_equal(dense(zcol, zrow, jzs, jz.shape), jz)
+        assert np.array_equal(dense(zcol, zrow, jzz, jz.shape), jz)
+        assert np.array_equal(dense(pcol, prow, jps, jp.shape), jp)
