@@ -190,7 +190,9 @@ int mlg_correct(const mlg_corrector *c, double rhs, double tol, double ctol, int
         if (!isfinite(rn)) return NOT_FINITE;
         double cres = -rhs;
         for (int j = 0; j < m; ++j) cres += row[j] * x[j];
-        assemble(n, res[1], res[2], zcol, zrow, pcol, prow, cols, lam_in_p, lam_idx, row, pc, pr, mat);
+        /* res[2] (dR/dp) exists only for jacs, the function of lam in p */
+        assemble(n, res[1], lam_in_p ? res[2] : NULL, zcol, zrow, pcol, prow, cols, lam_in_p, lam_idx, row, pc, pr,
+                 mat);
         if (lu_factor_blocks(m, mat, piv, 0.1, nz, span, border) != 0) return SINGULAR;
         if (rn <= tol && fabs(cres) <= ctol) {
             double d2 = 0.0;

@@ -92,3 +92,29 @@ def test_fold_location_step_matches_dense_at_a_fold_of_the_gear_and_away_from_it
             block = _fold_step(jac, rl, b, c_lam, c, g)
             scale = np.concatenate([s, s, [pr.lam_scale()]])
             assert np.max(np.abs((block - dense) / scale)) <= 1e-8 * np.max(np.abs(dense / scale))
+
+
+def test_fold_location_step_declines_where_its_bordered_matrix_is_ill_conditioned():
+    """Far from a fold A = [[J, R_lam], [c^T, 0]] can be nearly singular while the fold system is
+    not (c . J^-1 R_lam ~ 0): _fold_step then declines (the caller solves the full matrix) rather
+    than return a wrong step; where it answers, it equals the dense solve."""
+    from mlg_solver.numerics.continuation.test_functions import _fold_jacobian, _fold_step, _solve
+
+    rng = np.random.default_rng(7)
+    declined = 0
+    for _ in range(50):
+        n = 4
+        jac = np.eye(n) + 0.1 * rng.normal(size=(n, n))
+        rl = rng.normal(size=n)
+        w = np.linalg.solve(jac, rl)
+        c0 = rng.normal(size=n)
+        c = c0 - (c0 @ w - 1e-13) / (w @ w) * w  # c . J^-1 R_lam = 1e-13
+        b, c_lam, g = rng.normal(size=(n, n)), rng.normal(size=n), rng.normal(size=2 * n + 1)
+        dense, info = _solve(_fold_jacobian(jac, rl, b, c_lam, c), -g)
+        assert info == 0 and np.linalg.cond(_fold_jacobian(jac, rl, b, c_lam, c)) < 1e6
+        block = _fold_step(jac, rl, b, c_lam, c, g)
+        if block is None:
+            declined += 1
+        else:
+            assert np.max(np.abs(block - dense)) <= 1e-6 * np.max(np.abs(dense))
+    assert declined > 0

@@ -112,8 +112,9 @@ def _fold_step(jac, rl, b, c_lam, c, g) -> np.ndarray | None:
     fold system by block elimination with the (n + 1) LU of A = [[J, R_lam], [c^T, 0]]
     (nonsingular at a regular fold, where J is not): (du, dlam) = p0 + s p1 with s = c . du, then
     (dv, beta) = q0 + s q1 with beta, the R_lam multiplier of the second block row, zero. Four
-    solves of n + 1 instead of the (2n + 1) LU; None where A is singular or beta does not depend
-    on s (a degenerate fold: the caller solves the full matrix)."""
+    solves of n + 1 instead of the (2n + 1) LU; None where A is singular, where beta does not
+    depend on s (a degenerate fold) or where the step does not solve the full system to 1e-9
+    componentwise (A ill-conditioned): the caller then solves the full matrix."""
     n = jac.shape[0]
     a = np.empty((n + 1, n + 1), order="F")
     a[:n, :n] = jac
@@ -137,11 +138,17 @@ def _fold_step(jac, rl, b, c_lam, c, g) -> np.ndarray | None:
     if info != 0 or not abs(q[n, 1]) > 1e-12 * (abs(q[n, 0]) + np.max(np.abs(q[:n, 1]))):
         return None
     s = -q[n, 0] / q[n, 1]
-    dx = np.empty(2 * n + 1)
-    dx[:n] = p[:n, 0] + s * p[:n, 1]
-    dx[n:2 * n] = q[:n, 0] + s * q[:n, 1]
-    dx[2 * n] = p[n, 0] + s * p[n, 1]
-    return dx
+    du, dv, dl = p[:n, 0] + s * p[:n, 1], q[:n, 0] + s * q[:n, 1], p[n, 0] + s * p[n, 1]
+    # A can be ill-conditioned where the full matrix is not (far from a fold): check the step on
+    # the full system, three products of n x n, and let the caller solve that where it fails
+    r1, r2 = jac @ du + rl * dl, b @ du + jac @ dv + c_lam * dl
+    size = (np.abs(jac) @ np.abs(du) + np.abs(rl) * abs(dl), np.abs(b) @ np.abs(du) + np.abs(jac) @ np.abs(dv)
+            + np.abs(c_lam) * abs(dl))  # fmt: skip
+    err = max(float(np.max(np.abs(r1 + g[:n]) / (size[0] + np.abs(g[:n]) + 1e-300))),
+              float(np.max(np.abs(r2 + g[n:2 * n]) / (size[1] + np.abs(g[n:2 * n]) + 1e-300))))  # fmt: skip
+    if not err <= 1e-9:
+        return None
+    return np.concatenate([du, dv, [dl]])
 
 
 def _normal_form(jac, rl, c, d2vv) -> float:
