@@ -208,8 +208,14 @@ def test_mlg_call_design_prints_the_numbers_of_mlg_design(capsys, design_env, ro
 
 def test_design_max_seconds_stops_the_optimisation_with_the_best_design_so_far(ros_context, ros_namespace,
                                                                                tmp_path):  # fmt: skip
+    # LONG under the five load cases of cases_example.toml takes about 3.3 s of optimisation here
+    # (LONG alone 0.9 s): the smallest cap the node accepts, 1 s, stops it with room to spare
+    path = REPO / "gears" / "cases_example.toml"
+    gear = read_gear_file(path)
+    goal = convert.design_goal(DesignRequest(gear.params, LONG.spec, multistart=True), gear.params,
+                               gear_toml=path.read_text())  # fmt: skip
     with _own_node(ros_context, f"{ros_namespace}_capped", tmp_path, **{"design.max_seconds": 1.0}) as (_, action):
-        status, result, _ = run_goal(action, _goal(LONG), TIMEOUT)
+        status, result, _ = run_goal(action, goal, TIMEOUT)
     assert status == GoalStatus.STATUS_ABORTED and not result.success
     assert result.message.startswith("design.max_seconds = 1 s reached: stopped after"), result.message
     assert result.elapsed_s < 3.0 and result.iterations < 4 * 100
