@@ -588,14 +588,15 @@ class ParetoFront:
 
 
 def pareto(params: GearParams | None = None, spec: DesignSpec | None = None, cases=(), stroke_values=None,
-           n: int = 15) -> ParetoFront:  # fmt: skip
+           n: int = 15, evaluator: DesignEvaluator | None = None) -> ParetoFront:  # fmt: skip
     """Optimise for each S_max in ``stroke_values`` (default ``n`` values from 0.95 of the gear's
     own stroke to spec.stroke_max, and the gear's own stroke), each from the previous optimum
-    (continuation in the bound)."""
+    (continuation in the bound). ``evaluator``: one of the same gear, spec and cases to reuse (its
+    branches); its S_max is restored at the end."""
     t0 = time.perf_counter()
     params = params or GearParams()
     spec = spec or DesignSpec()
-    ev = DesignEvaluator(params, spec, cases)
+    ev = evaluator or DesignEvaluator(params, spec, cases)
     ref = ev.point(ev.x_of(params))
     if stroke_values is None:
         stroke_values = np.append(np.linspace(0.95 * ref.stroke, spec.stroke_max, n), ref.stroke)
@@ -607,6 +608,7 @@ def pareto(params: GearParams | None = None, spec: DesignSpec | None = None, cas
         res = optimise(params, ev.spec, cases, evaluator=ev, x0=x, multistart=x is None)
         x = np.array([res.optimum.values[v] for v in spec.variables])
         rows.append((float(s), res.optimum, res.success))
+    ev.set_stroke_max(spec.stroke_max)
     rows.reverse()
     return ParetoFront(np.array([r[0] for r in rows]), np.array([r[1].stroke for r in rows]),
                        np.array([r[1].peak_force for r in rows]), np.array([r[2] for r in rows]),

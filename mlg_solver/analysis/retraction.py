@@ -236,6 +236,17 @@ class RescaleSamples:
     theta: np.ndarray  # descending [rad]
     z: np.ndarray
     required_moment: np.ndarray
+    _work: tuple | None = field(default=None, repr=False, compare=False)  # (mechanism, work [J])
+
+    def work(self, params: GearParams) -> float:
+        """The actuator work [J] of ``params`` (at the samples' unlock force) over the samples'
+        range. It does not depend on the actuator, so designs that differ only in it share one
+        integral: computed once per samples and mechanism."""
+        mechanism = params.replace(actuator=self.base.params.actuator)
+        if self._work is None or self._work[0] != mechanism:
+            w = work(params, self.base.theta_start, float(self.theta[-1]), self.base.unlock_force)
+            self._work = (mechanism, w)
+        return self._work[1]
 
 
 def rescale_samples(params, theta_start, theta_end, unlock, n_grid=721, base=None) -> RescaleSamples:
@@ -344,7 +355,7 @@ def rescaled_members(pms, values, smp: RescaleSamples, locate=True) -> list:
     """Family members of designs ``pms`` (GearParams at the samples' unlock force that differ
     from each other only in the actuator geometry; ``values`` their psi_d or b), all at once:
     every design rescales the shared required moment, every fold of every design is located in
-    one batch, and the work (independent of the actuator) is integrated once."""
+    one batch, and the work (independent of the actuator) is integrated once per samples."""
     fu = smp.base.unlock_force
     theta = smp.theta
     if not pms:
@@ -378,7 +389,7 @@ def rescaled_members(pms, values, smp: RescaleSamples, locate=True) -> list:
                                  (float(theta[i]), float(theta[i + 2])), (i, i + 2), z, None, rows[k][0]))  # fmt: skip
     out = []
     t_start, t_end = smp.base.theta_start, float(theta[-1])
-    w = work(p_run, t_start, t_end, fu)  # the same for every design: integral of M_req dTheta1
+    w = smp.work(p_run)  # the same for every design: integral of M_req dTheta1
     for (v, pm, F, L, _), fl in zip(rows, folds):
         maxima = [(f.theta1, f.actuator_force) for f in fl if f.kind == "maximum"]
         met = metrics_from_curve(pm, theta, F, t_start, t_end, fu, maxima, work_value=w, length=L)

@@ -244,7 +244,7 @@ def cmd_design(args) -> int:
             import dataclasses
 
             res = dataclasses.replace(res, grid_best=grid_search(params, spec, cases, evaluator=ev))
-        front = pareto(params, spec, cases, n=args.pareto_n) if args.pareto else None
+        front = pareto(params, spec, cases, n=args.pareto_n, evaluator=ev) if args.pareto else None
     except ParameterError as exc:
         return _bad_input(exc, args.json)
     if front is not None and args.plot:
