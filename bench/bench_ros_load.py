@@ -287,7 +287,9 @@ def main() -> int:
     domain = random.randint(0, 101)
     log_dir = os.environ.get("ROS_LOG_DIR") or str(ROOT / ".ros_log")  # nothing written outside the project
     env = ros_env(domain, log_dir)
-    os.environ.update(env)  # the ceiling's node in this process: the same profile
+    from mlg_ros.config import use_environment
+
+    use_environment(env)  # the ceiling's node in this process: the same profile
     ceilings = [in_process_rate(min(args.requests, 2000))]
     cmd = node_command() + (["--ros-args", *args.node_args] if args.node_args else [])
     node = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

@@ -54,9 +54,10 @@ def _stop(proc):
 
 
 def ros_demo(bag_dir="bags"):
+    from mlg_ros.config import use_environment
+
     env = _env()
-    os.environ.update({k: env[k] for k in ("RMW_IMPLEMENTATION", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
-                                           "ROS_LOG_DIR", "FASTRTPS_DEFAULT_PROFILES_FILE")})  # fmt: skip
+    use_environment(env)  # the demo's own client: the nodes' profile, domain and log directory
     from mlg_ros.messages import convert
     from mlg_ros.client.client import RosClient
     from mlg_ros.nodes.compute import SweepSpec

@@ -27,8 +27,8 @@ import math
 import sys
 
 from mlg_solver.cli.main import (
-    EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, add_gear_options, add_solve_point_options, json_clean, params_from_args,
-    solve_mode,
+    EXIT_BAD_INPUT, EXIT_FAIL, EXIT_OK, add_gear_options, add_range_options, add_solve_point_options, json_clean,
+    params_from_args, solve_mode,
 )  # fmt: skip
 
 EXIT_UNAVAILABLE = 3
@@ -199,8 +199,7 @@ def register(sub):
 
     wp = csub.add_parser("sweep", help="a branch, family or fold curve through sweep_node's sweep action")
     wp.add_argument("--kind", choices=tuple(KINDS), default="branch")
-    wp.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
-    wp.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
+    add_range_options(wp)
     wp.add_argument("--unlock-from-start", action="store_true", help="hold F_unlock at its start-point value")
     wp.add_argument("--param-from", type=float, help="family / fold-curve start (psi_d in deg, b in m)")
     wp.add_argument("--param-to", type=float, help="family / fold-curve end (psi_d in deg, b in m)")

@@ -38,6 +38,15 @@ def loopback_environment(env: dict | None = None) -> dict:
     return env
 
 
+def use_environment(env: dict) -> None:
+    """Make ``env`` (this process's environment as :func:`loopback_environment` and the caller
+    changed it) this process's own, the keys it removes included, before rclpy creates a
+    participant: then an in-process client talks exactly as the nodes started with ``env``."""
+    for key in set(os.environ) - set(env):
+        del os.environ[key]
+    os.environ.update(env)
+
+
 def take_loopback_flag(argv: list[str]) -> list[str]:
     """``argv`` without ``--loopback`` (before ``--ros-args``); if it was there, this process's
     environment selects the loopback profile (before rclpy creates a participant)."""
@@ -45,7 +54,7 @@ def take_loopback_flag(argv: list[str]) -> list[str]:
     end = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     if LOOPBACK_FLAG in argv[:end]:
         argv.remove(LOOPBACK_FLAG)
-        os.environ.update(loopback_environment())
+        use_environment(loopback_environment())
     return argv
 
 

@@ -66,7 +66,6 @@ def _fields(cls) -> dict:
 
 
 _GEAR, _STAY, _ACTUATOR = _fields(GearParams), _fields(Sidestay), _fields(type(GearParams().actuator))
-_ROS = {canonical: ros for ros, canonical in aliases.ALIASES.items()}
 
 
 def bound(canonical: str) -> Bound | None:
@@ -90,13 +89,14 @@ def check_bounds(params: GearParams, prefix: str = "") -> GearParams:
     """``params`` if every value is within its bound, else a ParameterError naming the ROS name
     (``prefix`` + ``m2``, ``stay2.hardpoint_a.y``, ``actuator.b``) and the bound."""
     for field, meta in _GEAR.items():
-        _check(prefix + _ROS[field], meta["doc"], _BY_UNIT[meta["unit"]], getattr(params, field))
+        _check(prefix + aliases.CANONICAL_TO_ROS[field], meta["doc"], _BY_UNIT[meta["unit"]], getattr(params, field))
     for field, meta in _ACTUATOR.items():
         _check(f"{prefix}actuator.{field}", meta["doc"], _BY_UNIT[meta["unit"]], getattr(params.actuator, field))
     for k, stay in enumerate(params.stays):
         stay_prefix = prefix + ("" if k == 0 else f"stay{k + 1}.")
         for field, meta in _STAY.items():
-            _check(stay_prefix + _ROS[field], meta["doc"], _BY_UNIT[meta["unit"]], getattr(stay, field))
+            _check(stay_prefix + aliases.CANONICAL_TO_ROS[field], meta["doc"], _BY_UNIT[meta["unit"]],
+                   getattr(stay, field))
     return params
 
 

@@ -354,9 +354,10 @@ class SweepNode(Node):
                                       max_members=config.max_members)  # fmt: skip
         except compute.ParameterError:
             return ""
-        size = spec.branches_total() * spec.max_steps
+        branches = spec.branches_total()
+        size = branches * spec.max_steps
         if size > config.max_points:
-            return (f"{spec.branches_total()} branches x {spec.max_steps} steps = {size} points: more than "
+            return (f"{branches} branches x {spec.max_steps} steps = {size} points: more than "
                     f"goal.max_points = {config.max_points}")  # fmt: skip
         return ""
 

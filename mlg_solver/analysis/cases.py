@@ -54,7 +54,7 @@ def force_extremes(branch: RetractionBranch) -> tuple[float, float]:
 def run_case(params: GearParams, case: LoadCase, theta_start=DEFAULT_START, theta_end=0.0) -> CaseResult:
     """The retraction of ``params`` under ``case`` (F_unlock fixed at the case's value)."""
     br = compute_branch(case.apply(params), theta_start, theta_end, "fixed")
-    done = br.stop_reason == "state_bound" and abs(br.theta_end - theta_end) < 1e-9
+    done = br.reached(theta_end)
     tension, compression = force_extremes(br)
     return CaseResult(case, br.metrics, tension, compression, done, br.stop_message, br)
 

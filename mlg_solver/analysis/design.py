@@ -194,7 +194,7 @@ class DesignEvaluator:
             pc = c.apply(params)
             smp = rescale_samples(pc, spec.theta_start, spec.theta_end, "fixed")
             base = smp.base
-            if base.stop_reason != "state_bound" or abs(base.theta_end - spec.theta_end) > 1e-9:
+            if not base.reached(spec.theta_end):
                 raise ParameterError("cases", f"{c.name}: the retraction branch stops at Theta1 = "
                                      f"{math.degrees(base.theta_end):.4g} deg ({base.stop_message}); a design needs "
                                      "the whole range")  # fmt: skip

@@ -302,7 +302,7 @@ def run_group(base: GearParams, names, group: BranchGroup, opts: RunOptions = Ru
         br = compute_branch(p, opts.theta_start, opts.theta_end, opts.unlock)
     except _SOLVER_ERRORS as exc:
         return [_failed(d, case, _reason(exc)) for d in group.designs]
-    ok = br.stop_reason == "state_bound" and abs(br.theta_end - opts.theta_end) < 1e-9
+    ok = br.reached(opts.theta_end)
     status, why = (DesignStatus.OK, "") if ok else (DesignStatus.INCOMPLETE, br.stop_message)
     p_run = p.replace(unlock_force=br.unlock_force)
     rows: dict = {}

@@ -75,6 +75,10 @@ class RetractionBranch:
     theta_start: float
     theta_end: float
 
+    def reached(self, theta_end: float) -> bool:
+        """Whether the branch ran to ``theta_end`` [rad] (it stopped at that bound, not short of it)."""
+        return self.stop_reason == "state_bound" and abs(self.theta_end - theta_end) < 1e-9
+
 
 def _branch_options(pr: GearProblem, theta_start, theta_end, ds_max=0.05, max_steps=2000, **kw):
     lo, hi = sorted((theta_end, theta_start))

@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 import sys
 
-from mlg_solver.cli.main import EXIT_FAIL, EXIT_OK, _bad_input, _emit, add_gear_options, params_from_args
+from mlg_solver.cli.main import (
+    EXIT_FAIL, EXIT_OK, _bad_input, _emit, add_gear_options, add_range_options, params_from_args,
+)  # fmt: skip
 
 
 def _unlock_arg(args):
@@ -67,7 +69,7 @@ def cmd_branch(args) -> int:
         f"stroke {m.stroke:.4f} m, work {m.work / 1e3:.3f} kJ"
     )
     _emit(d, args.json, text)
-    ok = br.stop_reason == "state_bound" and abs(br.theta_end - math.radians(args.to_deg)) < 1e-9
+    ok = br.reached(math.radians(args.to_deg))
     if not ok:
         print(f"mlg: branch did not reach the end angle: {br.stop_message}", file=sys.stderr)
         return EXIT_FAIL
@@ -157,8 +159,7 @@ def register(sub):
     bp = sub.add_parser("branch", help="retraction branch by continuation in F_act (Theta1 a state), with folds")
     add_gear_options(bp)
     add_unlock_options(bp)
-    bp.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
-    bp.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
+    add_range_options(bp)
     bp.add_argument("--ds-max", type=float, default=0.05, help="largest scaled step (default 0.05)")
     bp.add_argument("--json", action="store_true")
     bp.set_defaults(func=cmd_branch)

@@ -6,7 +6,9 @@ from __future__ import annotations
 import math
 import sys
 
-from mlg_solver.cli.main import EXIT_FAIL, EXIT_OK, _bad_input, _emit, add_gear_options, params_from_args
+from mlg_solver.cli.main import (
+    EXIT_FAIL, EXIT_OK, _bad_input, _emit, add_gear_options, add_range_options, params_from_args,
+)  # fmt: skip
 
 
 def add_sizing_options(ap):
@@ -116,8 +118,7 @@ def register_cases(sub):
     cp.add_argument("file", metavar="FILE", help="gear file with [[case]] tables (none: its own loads as one case)")
     add_gear_options(cp)
     add_sizing_options(cp)
-    cp.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
-    cp.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
+    add_range_options(cp)
     cp.add_argument("--sensitivities", action="store_true",
                     help="also the exact derivatives of each case's peak force, efficiency, stroke and work with "
                     "respect to a, b, psi_d and every hardpoint coordinate")  # fmt: skip

@@ -13,7 +13,9 @@ import math
 import sys
 
 from mlg_solver.cli.continuation import add_unlock_options
-from mlg_solver.cli.main import EXIT_FAIL, EXIT_OK, _bad_input, _emit, add_gear_options, params_from_args
+from mlg_solver.cli.main import (
+    EXIT_FAIL, EXIT_OK, _bad_input, _emit, add_gear_options, add_range_options, params_from_args,
+)  # fmt: skip
 
 
 def _security(args):
@@ -120,8 +122,7 @@ def register(sub):
     ep.add_argument("--tls-cert", metavar="PEM", help="this client's certificate (tls://)")
     ep.add_argument("--tls-key", metavar="PEM", help="this client's private key (tls://)")
     ep.add_argument("--chunk", type=int, default=None, help="branches per task (default 32, about 0.4 s of work)")
-    ep.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
-    ep.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
+    add_range_options(ep)
     ep.add_argument("--quiet", action="store_true", help="no progress bar")
     ep.add_argument("--json", action="store_true")
     ep.set_defaults(func=cmd_explore)

@@ -22,6 +22,12 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
+def add_range_options(ap: argparse.ArgumentParser) -> None:
+    """--from / --to: the retraction's start and end angles [deg] (``from_deg``, ``to_deg``)."""
+    ap.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
+    ap.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
+
+
 def add_gear_options(ap: argparse.ArgumentParser) -> None:
     """Gear and actuator options shared by every solver subcommand."""
     ap.add_argument(
@@ -320,8 +326,7 @@ def build_parser(extensions: bool = True) -> argparse.ArgumentParser:
     gs.set_defaults(func=cmd_gear_show)
     sc = sub.add_parser("scan", help="dense scan of the retraction in Theta1: force curve, extrema, metrics")
     add_gear_options(sc)
-    sc.add_argument("--from", dest="from_deg", type=float, default=89.5, help="start angle [deg] (default 89.5)")
-    sc.add_argument("--to", dest="to_deg", type=float, default=0.0, help="end angle [deg] (default 0)")
+    add_range_options(sc)
     sc.add_argument("--n", type=int, default=2001, help="number of angles (default 2001)")
     sc.add_argument("--unlock-from-start", action="store_true", help="hold F_unlock at its start-point value")
     sc.add_argument("--points", action="store_true", help="include every point in the JSON")
